@@ -1,0 +1,50 @@
+# Every target creates/uses the project's virtualenv by itself: a fresh clone needs only `make <target>`.
+PY      ?= python3
+VENV    := .venv
+VPY     := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+export PYTHONHASHSEED := 0
+
+.PHONY: venv test test-all bench bench-env bench-train reproduce-fig1 reproduce-fig2 reproduce-fig3 \
+        reproduce-fig4 reproduce-table1 reproduce-all clean
+
+venv: $(STAMP)
+$(STAMP): pyproject.toml
+	test -x $(VPY) || $(PY) -m venv $(VENV)
+	$(VPY) -m pip install -q --upgrade pip
+	$(VPY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(VPY) -m pytest -q -m "not slow" tests
+
+test-all: $(STAMP)
+	$(VPY) -m pytest -q tests
+
+bench: bench-env bench-train
+
+bench-env: $(STAMP)
+	timeout 1500 $(VPY) -m experiments.bench_env
+
+bench-train: $(STAMP)
+	timeout 1500 $(VPY) -m experiments.bench_train
+
+reproduce-fig2: $(STAMP)
+	$(VPY) -m experiments.reproduce fig2 $(if $(QUICK),--quick,)
+
+reproduce-fig3: $(STAMP)
+	$(VPY) -m experiments.reproduce fig3 $(if $(QUICK),--quick,)
+
+reproduce-table1: $(STAMP)
+	$(VPY) -m experiments.reproduce table1 $(if $(QUICK),--quick,)
+
+reproduce-fig1: $(STAMP)
+	$(VPY) -m experiments.reproduce fig1
+
+reproduce-fig4: $(STAMP)
+	$(VPY) -m experiments.reproduce fig4 $(if $(QUICK),--quick,)
+
+reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
+
+clean:
+	rm -rf $(VENV) .pytest_cache

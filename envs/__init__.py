@@ -1,0 +1,38 @@
+"""HTRON navigation envs: a Husky-class skid-steer robot on MJX heightfield terrain.
+
+    import envs
+    env = envs.make("htron_obstacles", backend="c", n_beams=360)
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0))
+    state = jax.jit(env.step)(state, jnp.array([1.0, 0.0]))
+
+The names are also registered with Brax: `brax.envs.get_environment("htron_goal")`.
+This package never imports `htron_jax` (the algorithms): use it from any JAX project.
+"""
+
+from __future__ import annotations
+
+import functools
+
+from brax import envs as brax_envs
+
+from envs.config import SCENARIOS, NavConfig
+from envs.nav_env import HtronNavEnv
+
+ENV_NAMES = {f"htron_{s}": s for s in SCENARIOS}
+
+
+def make(name: str, **overrides) -> HtronNavEnv:
+    """Build an env by name (`htron_goal`, `htron_obstacles`, `htron_terrain`, or the bare
+    scenario name) with `NavConfig` overrides; unknown names/options raise a clear error."""
+    scenario = ENV_NAMES.get(name, name if name in SCENARIOS else None)
+    if scenario is None:
+        raise ValueError(f"unknown env {name!r}; available: {sorted(ENV_NAMES)}")
+    if "scenario" in overrides:
+        raise TypeError("pass the scenario through the env name, not as an override")
+    return HtronNavEnv(scenario=scenario, **overrides)
+
+
+for _name, _scenario in ENV_NAMES.items():
+    brax_envs.register_environment(_name, functools.partial(HtronNavEnv, _scenario))
+
+__all__ = ["make", "HtronNavEnv", "NavConfig", "ENV_NAMES", "SCENARIOS"]

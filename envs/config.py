@@ -1,0 +1,124 @@
+"""The env's one typed configuration, validated in one place (`NavConfig.validate`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional, Tuple
+
+SCENARIOS = ("goal", "obstacles", "terrain")
+
+# Default layouts: goal ~20 m from the start, the robot starting sideways to it (as in the
+# paper's figures the robot must turn before it can drive to the goal).
+DEFAULT_START = {"goal": (-10.0, -5.0), "obstacles": (-10.0, -5.0), "terrain": (-10.0, -5.0)}
+DEFAULT_GOAL = {"goal": (8.0, 4.0), "obstacles": (8.0, 4.0), "terrain": (8.0, 4.0)}
+
+
+@dataclasses.dataclass(frozen=True)
+class NavConfig:
+    """Everything that defines an HTRON navigation env. Paper values where it gives them.
+
+    Units: metres, seconds, radians. Actions are normalised to [-1, 1]^2 and scaled by
+    `max_speed` / `max_yaw_rate`.
+    """
+
+    scenario: str = "goal"
+    backend: str = "mjx"  # "mjx" (default, GPU path) or "c" (MuJoCo C engine, fast CPU sweeps)
+    episode_length: int = 300  # control steps of 0.1 s (paper, Fig. 2 caption)
+    end_at_goal: bool = False  # paper: keep going; staying at the goal keeps earning
+    # Terrain
+    terrain_seed: int = 0
+    terrain_grid: int = 128  # cells per side (static: MJX compiles the hfield size)
+    terrain_size_m: float = 100.0  # side of the square map (paper: 100 m x 100 m)
+    elevation_map: Optional[str] = None  # .npy (metres) or 16-bit .png; replaces procedural terrain
+    elevation_max_m: Optional[float] = None  # height of PNG value 65535
+    randomize_terrain: bool = False  # new procedural terrain per episode (MJX backend only)
+    # Start and goal
+    start_xy: Optional[Tuple[float, float]] = None  # None: the scenario's default layout
+    goal_xy: Optional[Tuple[float, float]] = None
+    start_yaw: Optional[float] = None  # None: facing 90 deg to the right of the goal
+    randomize_start_goal: bool = False
+    goal_distance_range: Tuple[float, float] = (15.0, 25.0)
+    goal_radius: float = 1.0  # "reached" when closer than this
+    # Robot command scaling
+    max_speed: float = 1.0  # m/s at |v| = 1 (Husky A200 max 1.0 m/s)
+    max_yaw_rate: float = 1.0  # rad/s at |omega| = 1
+    track_factor: float = 3.0  # effective / geometric track in the skid-steer mapping
+    # Rewards (Eqs. 3-5)
+    beta_goal: float = 10.0  # beta_g: goal bump height (halfway bump is beta_g / 2)
+    sigma_goal: float = 0.05  # sigma_g, in units of the initial goal distance (<= 0.1, paper)
+    heading_window: float = math.pi / 4  # r_heading = 1{|alpha_goal| <= pi/4}
+    collision_penalty: float = -100.0  # Eq. (4)
+    d_collision: float = 0.6  # metres from the robot centre (chassis half-length 0.495 + margin)
+    stable_penalty: float = -5.0  # Eq. (5): paid each step with |roll| or |pitch| >= tilt_limit
+    tilt_limit: float = math.pi / 4
+    flip_angle: float = math.radians(60.0)  # tilt of the body z-axis that ends the episode
+    signed_alpha: bool = True  # False: the paper's unsigned alpha_goal in [0, pi]
+    # Lidar (scenario 2)
+    n_beams: int = 720
+    lidar_range: float = 10.0
+    lidar_samples: int = 32  # ray-march samples per beam over the terrain
+    lidar_terrain_stride: int = 4  # march the terrain on every 4th beam (2 deg at 720 beams)
+    lidar_height: float = 0.45  # sensor above the chassis centre plane
+    n_trees: int = 20
+    n_walls: int = 6
+
+    def validate(self) -> "NavConfig":
+        def fail(msg):
+            raise ValueError(f"NavConfig: {msg}")
+
+        if self.scenario not in SCENARIOS:
+            fail(f"scenario must be one of {SCENARIOS}, got {self.scenario!r}")
+        if self.backend not in ("mjx", "c"):
+            fail(f"backend must be 'mjx' or 'c', got {self.backend!r}")
+        for name in ("episode_length", "terrain_grid", "n_beams", "lidar_samples", "lidar_terrain_stride"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                fail(f"{name} must be a positive integer, got {v!r}")
+        if self.n_beams % self.lidar_terrain_stride:
+            fail(f"n_beams ({self.n_beams}) must be a multiple of lidar_terrain_stride ({self.lidar_terrain_stride})")
+        if self.terrain_grid < 8:
+            fail(f"terrain_grid must be >= 8, got {self.terrain_grid}")
+        for name in ("n_trees", "n_walls", "terrain_seed"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                fail(f"{name} must be a non-negative integer, got {v!r}")
+        positive = (
+            "terrain_size_m", "goal_radius", "max_speed", "max_yaw_rate", "track_factor",
+            "beta_goal", "sigma_goal", "heading_window", "d_collision", "tilt_limit",
+            "flip_angle", "lidar_range", "lidar_height",
+        )
+        for name in positive:
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                fail(f"{name} must be a positive finite number, got {v!r}")
+        if self.sigma_goal > 0.1:
+            fail(f"sigma_goal must be <= 0.1 (paper: sigma_g in [0, 0.1]), got {self.sigma_goal}")
+        for name in ("collision_penalty", "stable_penalty"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v > 0:
+                fail(f"{name} must be a finite number <= 0 (a penalty), got {v!r}")
+        lo, hi = self.goal_distance_range
+        if not (0 < lo <= hi):
+            fail(f"goal_distance_range must satisfy 0 < low <= high, got {self.goal_distance_range}")
+        half = self.terrain_size_m / 2
+        for name in ("start_xy", "goal_xy"):
+            v = getattr(self, name)
+            if v is not None:
+                if len(v) != 2 or not all(math.isfinite(c) for c in v):
+                    fail(f"{name} must be two finite numbers, got {v!r}")
+                if max(abs(c) for c in v) > half - 3:
+                    fail(f"{name}={v} is outside the map interior (|x|, |y| <= {half - 3})")
+        if self.randomize_terrain and self.backend != "mjx":
+            fail("randomize_terrain needs backend='mjx' (the C backend has one fixed terrain)")
+        if self.randomize_terrain and self.elevation_map is not None:
+            fail("randomize_terrain and elevation_map are exclusive")
+        return self
+
+    @property
+    def start(self):
+        return self.start_xy if self.start_xy is not None else DEFAULT_START[self.scenario]
+
+    @property
+    def goal(self):
+        return self.goal_xy if self.goal_xy is not None else DEFAULT_GOAL[self.scenario]

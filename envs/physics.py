@@ -1,0 +1,123 @@
+"""Two physics backends behind one tiny interface: MJX (default, GPU path) and MuJoCo C.
+
+Both step the *same* MJCF with the same settings. `init(qpos, qvel) -> pipeline_state`,
+`step(pipeline_state, ctrl) -> pipeline_state` (one control period = SUBSTEPS physics steps),
+and every pipeline state has `.qpos` and `.qvel`.
+
+Why a C backend: on a 2-core CPU, vmapped MJX runs ~0.15x the speed of MuJoCo's C engine
+(MJX always runs all solver iterations under vmap). The C backend runs `mujoco.rollout`
+from inside `jit` through a batched `jax.pure_callback`, so whole training runs stay one
+jitted function; it cannot be differentiated through (nothing here needs that) and does not
+support per-episode terrain (the hfield lives in one C model).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import mujoco.rollout
+import numpy as np
+from flax import struct
+
+from envs import robot
+
+
+@struct.dataclass
+class CPhysicsState:
+    """What the C backend carries between control steps (MuJoCo's mjSTATE_PHYSICS)."""
+
+    qpos: jax.Array
+    qvel: jax.Array
+    time: jax.Array
+
+
+class MjxPhysics:
+    """MJX on any JAX device; `hfield_data` may be passed per episode (traced)."""
+
+    name = "mjx"
+
+    def __init__(self, model: mujoco.MjModel):
+        from mujoco import mjx
+
+        self._mjx = mjx
+        self.model = mjx.put_model(model)
+        self._template = mjx.make_data(model)
+
+    def init(self, qpos, qvel):
+        data = self._template.replace(qpos=qpos, qvel=qvel)
+        return self._mjx.forward(self.model, data)
+
+    def step(self, data, ctrl, hfield_data=None):
+        model = self.model if hfield_data is None else self.model.replace(hfield_data=hfield_data)
+        data = data.replace(ctrl=ctrl)
+        return jax.lax.fori_loop(0, robot.SUBSTEPS, lambda _, d: self._mjx.step(model, d), data)
+
+
+class CPhysics:
+    """MuJoCo's C engine through `mujoco.rollout`, called from `jit` as a batched callback."""
+
+    name = "c"
+
+    def __init__(self, model: mujoco.MjModel, nthread: int | None = None):
+        self.model = model
+        self.nq, self.nv = model.nq, model.nv
+        if mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS) != 1 + self.nq + self.nv:
+            raise RuntimeError("unexpected MuJoCo state layout; the C backend assumes time|qpos|qvel")
+        self.nthread = nthread or os.cpu_count() or 1
+        self._lock = threading.Lock()
+        self._pool = None
+
+    def _rollout(self, state, control):
+        # One persistent thread pool per backend; the lock guards it if XLA calls concurrently.
+        with self._lock:
+            if self._pool is None:
+                self._pool = mujoco.rollout.Rollout(nthread=self.nthread)
+                self._datas = [mujoco.MjData(self.model) for _ in range(self.nthread)]
+            out, _ = self._pool.rollout(self.model, self._datas, state, control)
+        return out
+
+    def _host_step(self, qpos, qvel, time, ctrl):
+        qpos, qvel, time, ctrl = (np.asarray(x) for x in (qpos, qvel, time, ctrl))
+        batch_shape = qpos.shape[:-1]
+        n = int(np.prod(batch_shape)) if batch_shape else 1
+        state = np.concatenate(
+            [np.reshape(time, (n, 1)), np.reshape(qpos, (n, self.nq)), np.reshape(qvel, (n, self.nv))],
+            axis=1,
+        ).astype(np.float64)
+        control = np.reshape(ctrl, (n, 1, -1)).astype(np.float64)
+        control = np.ascontiguousarray(np.broadcast_to(control, (n, robot.SUBSTEPS, control.shape[-1])))
+        out = self._rollout(state, control)
+        last = out[:, -1]
+        return (
+            last[:, 1 : 1 + self.nq].reshape(*batch_shape, self.nq).astype(np.float32),
+            last[:, 1 + self.nq :].reshape(*batch_shape, self.nv).astype(np.float32),
+            last[:, 0].reshape(batch_shape).astype(np.float32),
+        )
+
+    def init(self, qpos, qvel):
+        return CPhysicsState(qpos=qpos, qvel=qvel, time=jnp.zeros((), jnp.float32))
+
+    def step(self, state: CPhysicsState, ctrl, hfield_data=None):
+        if hfield_data is not None:
+            raise ValueError("the C physics backend does not support per-episode terrain; use backend='mjx'")
+        shapes = (
+            jax.ShapeDtypeStruct(state.qpos.shape, jnp.float32),
+            jax.ShapeDtypeStruct(state.qvel.shape, jnp.float32),
+            jax.ShapeDtypeStruct(state.time.shape, jnp.float32),
+        )
+        qpos, qvel, time = jax.pure_callback(
+            self._host_step, shapes, state.qpos, state.qvel, state.time, ctrl, vmap_method="broadcast_all"
+        )
+        return CPhysicsState(qpos=qpos, qvel=qvel, time=time)
+
+
+def make_physics(backend: str, model: mujoco.MjModel):
+    if backend == "mjx":
+        return MjxPhysics(model)
+    if backend == "c":
+        return CPhysics(model)
+    raise ValueError(f"unknown physics backend {backend!r}; expected 'mjx' or 'c'")

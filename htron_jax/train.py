@@ -1,0 +1,118 @@
+"""Training API shared by every algorithm, and the registry of methods by name.
+
+    trainer = make_trainer(env, make_config('htron', num_updates=100))
+    state = trainer.init(rng, sigma)                         # pure
+    state, metrics = trainer.run(state, num_updates=10)      # pure; num_updates is static
+
+    train = make_train(env, config)                          # train(rng, sigma) -> (params, metrics)
+    params, metrics = jax.jit(jax.vmap(jax.vmap(train, (None, 0)), (0, None)))(seeds, sigmas)
+
+`metrics` is a dict of arrays shaped [num_updates, num_envs] (with any vmapped axes in front):
+the episode metrics of rollout.episode_metrics, plus `train/*` diagnostics of the update,
+which are per-update scalars repeated over num_envs so every array has the same shape.
+"""
+
+import dataclasses
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from htron_jax import htron, ppo, reinforce, trpo
+from htron_jax.rollout import collect_episodes, episode_metrics
+from htron_jax.train_state import TrainState
+
+DEFAULT_SIGMA = 0.25  # the paper trains every method with sigma = 0.25 (Fig. 2), 0.5 in Fig. 3
+
+# method name -> (algorithm module, default config)
+METHODS = {
+    "htron": (htron, htron.HTRONConfig()),
+    "reinforce": (reinforce, reinforce.ReinforceConfig()),
+    "ppo": (ppo, ppo.PPOConfig()),
+    "trpo": (trpo, trpo.TRPOConfig()),
+    "ppo_cauchy": (ppo, ppo.PPOConfig(distribution="cauchy")),
+    "trpo_cauchy": (trpo, trpo.TRPOConfig(distribution="cauchy")),
+}
+_MODULE_BY_CONFIG = {type(config): module for module, config in METHODS.values()}
+
+
+def make_config(method: str, **overrides):
+    """The default config of `method` with `overrides` applied, validated."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    config = METHODS[method][1]
+    fields = {f.name for f in dataclasses.fields(config)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise ValueError(f"unknown config field(s) {unknown} for method {method!r}; valid: {sorted(fields)}")
+    return config.replace(**overrides).validate()
+
+
+class Trainer(NamedTuple):
+    init: Callable[..., TrainState]  # (rng, sigma) -> TrainState
+    run: Callable[..., tuple]  # (train_state, num_updates) -> (train_state, metrics)
+    update: Callable[..., tuple]  # train_state -> (train_state, metrics of one update, [num_envs])
+    config: Any
+    policy_network: Any  # flax module: obs -> action mean
+
+
+def make_trainer(env, config) -> Trainer:
+    """Build pure `init(rng, sigma)` and `run(train_state, num_updates)` for `config`'s algorithm.
+
+    `run` is a lax.scan of `num_updates` policy updates (static: use functools.partial or
+    jax.jit(..., static_argnums=1)). The rng is carried in the train state, so N updates in one
+    call and the same N split over several calls give bit-identical results.
+    """
+    if type(config) not in _MODULE_BY_CONFIG:
+        raise ValueError(f"config must be one of {[c.__name__ for c in _MODULE_BY_CONFIG]}, got {type(config).__name__}")
+    algorithm = _MODULE_BY_CONFIG[type(config)].make_algorithm(env, config)
+
+    def run(train_state: TrainState, num_updates: int):
+        return jax.lax.scan(lambda state, _: algorithm.update(state), train_state, None, length=num_updates)
+
+    return Trainer(
+        init=algorithm.init, run=run, update=algorithm.update, config=config, policy_network=algorithm.policy_network
+    )
+
+
+def make_train(env, config) -> Callable:
+    """train(rng, sigma=DEFAULT_SIGMA) -> (final params, metrics [config.num_updates, num_envs]).
+
+    The whole run is one pure function: jax.jit(jax.vmap(train))(rngs, sigmas) trains many
+    seeds (and sigmas) in one compiled program.
+    """
+    trainer = make_trainer(env, config)
+
+    def train(rng, sigma=DEFAULT_SIGMA):
+        state, metrics = trainer.run(trainer.init(rng, sigma), config.num_updates)
+        return state.params, metrics
+
+    return train
+
+
+def evaluate_action_fn(env, action_fn, rng, num_episodes: int, episode_length: int, action_bound=1.0):
+    """Episode metrics [num_episodes] of a deterministic `action_fn(obs [n, obs_size]) -> [n, action_size]`.
+
+    Runs the same rollout as training (actions projected onto ||a||_inf <= action_bound), so
+    policies from other libraries (e.g. Brax PPO) are scored exactly like ours.
+    """
+
+    def policy_fn(_, obs):
+        no_value = jnp.zeros(obs.shape[:-1])
+        return action_fn(obs), no_value, no_value
+
+    transitions, final_state = collect_episodes(env, policy_fn, rng, num_episodes, episode_length, action_bound)
+    return episode_metrics(transitions, final_state)
+
+
+def make_evaluate(env, policy_network, action_bound, num_episodes: int, episode_length: int):
+    """evaluate(policy_params, rng) -> episode metrics [num_episodes] of the DETERMINISTIC policy.
+
+    The action is the projected mean, the same action `export.export_policy` computes.
+    """
+
+    def evaluate(policy_params, rng):
+        action_fn = lambda obs: policy_network.apply(policy_params, obs)  # noqa: E731
+        return evaluate_action_fn(env, action_fn, rng, num_episodes, episode_length, action_bound)
+
+    return evaluate

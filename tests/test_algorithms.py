@@ -1,0 +1,252 @@
+"""End-to-end checks of the training API on tiny pure-JAX envs (and one real Brax env)."""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from toy_envs import CountdownEnv, PointGoalEnv
+
+from htron_jax import (
+    CAUCHY,
+    HTRONConfig,
+    NumpyPolicy,
+    collect_episodes,
+    episode_metrics,
+    export_policy,
+    make_config,
+    make_evaluate,
+    make_train,
+    make_trainer,
+    project_inf_norm,
+)
+from htron_jax.rollout import make_policy_fn
+
+def tiny_config(method, **overrides):
+    """A config small enough to compile and run in a few seconds."""
+    sizes = dict(num_envs=2, episode_length=5, num_updates=4, hidden_sizes=(8,))
+    if method.startswith("ppo"):
+        sizes.update(num_minibatches=2, update_epochs=2)
+    if method.startswith("trpo"):
+        sizes.update(value_steps=2, cg_iters=3, backtrack_iters=3)
+    sizes.update(overrides)
+    return make_config(method, **sizes)
+
+
+def run_jit(trainer, state, num_updates):
+    return jax.jit(trainer.run, static_argnums=1)(state, num_updates)
+
+
+# ----------------------------------------------------------------------------- rollout contract
+
+
+def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
+    env = CountdownEnv(episode_steps=3, action_size=2)
+    zero_policy = type("ZeroPolicy", (), {"apply": staticmethod(lambda _, obs: jnp.zeros(obs.shape[:-1] + (2,)))})
+    policy_fn = make_policy_fn(zero_policy, CAUCHY, None, 100.0)  # huge sigma: most samples leave the box
+    rollout = jax.jit(lambda rng: collect_episodes(env, policy_fn, rng, 4, 5, 0.5))
+    transitions, final_state = rollout(jax.random.PRNGKey(0))
+    np.testing.assert_array_equal(transitions.valid[:, 0], [1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(transitions.done[:, 0], [0, 0, 1, 0, 0])
+    np.testing.assert_array_equal(transitions.reward[:, 0], [3, 3, 3, 0, 0])
+    np.testing.assert_array_equal(final_state.metrics["counter"], [3, 3, 3, 3])  # frozen after done
+    metrics = episode_metrics(transitions, final_state)
+    np.testing.assert_array_equal(metrics["return"], [9, 9, 9, 9])
+    np.testing.assert_array_equal(metrics["length"], [3, 3, 3, 3])
+    np.testing.assert_array_equal(metrics["reward/one"], [3, 3, 3, 3])  # reward terms: summed
+    np.testing.assert_array_equal(metrics["reward/two"], [6, 6, 6, 6])
+    np.testing.assert_array_equal(metrics["counter"], [3, 3, 3, 3])  # other keys: value at the last valid step
+    # the env receives the projected action; the transition keeps the raw sample and its log-prob
+    assert np.max(np.abs(final_state.info["last_action"])) <= 0.5
+    assert np.max(np.abs(transitions.action)) > 0.5
+    expected_log_prob = CAUCHY.log_prob(transitions.action, jnp.zeros_like(transitions.action), 100.0)
+    np.testing.assert_allclose(transitions.log_prob, expected_log_prob, rtol=1e-6)
+
+
+# ----------------------------------------------------------------------------- learning
+
+
+@pytest.mark.parametrize(
+    "method", ["htron", "ppo", pytest.param("reinforce", marks=pytest.mark.slow), pytest.param("trpo", marks=pytest.mark.slow)]
+)
+def test_short_training_improves_the_return_on_the_point_goal_env(method):
+    env = PointGoalEnv()
+    overrides = dict(num_minibatches=2) if method == "ppo" else {}
+    config = make_config(method, num_envs=8, episode_length=10, num_updates=150, **overrides)
+    _, metrics = jax.jit(make_train(env, config))(jax.random.PRNGKey(0), 0.25)
+    np.testing.assert_array_equal(metrics["return"], metrics["success"])  # sparse reward: return == success
+    success = np.asarray(metrics["success"]).mean(axis=1)
+    first, last = success[:20].mean(), success[-20:].mean()
+    assert first < 0.5, first  # the initial policy does not solve the task ...
+    assert last > 0.85 and last > first + 0.4, (first, last)  # ... the trained one does
+    if method == "trpo":
+        assert np.all(np.asarray(metrics["train/kl"]) <= config.max_kl * (1 + 1e-5))
+
+
+def test_paper_default_htron_shapes():
+    """Defaults: one trajectory of 300 steps per update, as in the paper."""
+    config = make_config("htron", num_updates=2)
+    assert (config.num_envs, config.episode_length) == (1, 300)
+    _, metrics = jax.jit(make_train(PointGoalEnv(), config))(jax.random.PRNGKey(0))
+    assert metrics["return"].shape == (2, 1)
+    assert np.all(np.asarray(metrics["train/horizon"]) <= 299)
+
+
+# ----------------------------------------------------------------------------- determinism, chunking, vmap
+
+# Compiling dominates these tests, so each tiny trainer and its jitted 3-update run are built once and shared.
+_SHARED = {}
+
+
+def shared_trainer(method, **overrides):
+    """(trainer, jitted run of 3 updates) for tiny_config(method); built once per module."""
+    if method not in _SHARED:
+        trainer = make_trainer(PointGoalEnv(), tiny_config(method, **overrides))
+        _SHARED[method] = trainer, jax.jit(functools.partial(trainer.run, num_updates=3))
+    return _SHARED[method]
+
+
+CHUNK_METHODS = ["htron", "ppo_cauchy", "trpo_cauchy", pytest.param("reinforce", marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("method", CHUNK_METHODS)
+def test_chunked_run_is_bit_identical_to_one_run_and_deterministic(method):
+    """Two independently built trainers, same seed: 6 updates at once == 3 + 3 updates, bitwise."""
+    trainer_a = make_trainer(PointGoalEnv(), tiny_config(method))
+    whole_state, whole_metrics = run_jit(trainer_a, trainer_a.init(jax.random.PRNGKey(3), 0.25), 6)
+    trainer_b, run_3 = shared_trainer(method)
+    state, metrics_1 = run_3(trainer_b.init(jax.random.PRNGKey(3), 0.25))
+    state, metrics_2 = run_3(state)
+    chunked_metrics = jax.tree_util.tree_map(lambda a, b: np.concatenate([a, b]), metrics_1, metrics_2)
+    jax.tree_util.tree_map(np.testing.assert_array_equal, whole_state, state)
+    jax.tree_util.tree_map(np.testing.assert_array_equal, whole_metrics, chunked_metrics)
+    assert int(state.update_step) == 6
+    # metrics contract: every array is [num_updates, num_envs], the env's episode metrics included
+    assert {"return", "length", "reward/goal", "success", "steps_to_goal"} <= set(whole_metrics)
+    for key, value in whole_metrics.items():
+        assert value.shape == (6, 2) and np.all(np.isfinite(value)), (key, value.shape)
+    # a different seed gives different numbers (the rng is really used)
+    other_state, _ = run_3(trainer_b.init(jax.random.PRNGKey(4), 0.25))
+    kernel = lambda s: s.params["policy"]["params"]["out"]["kernel"]  # noqa: E731
+    assert not np.array_equal(kernel(other_state), kernel(state))
+
+
+def test_vmap_over_seeds_sigmas_and_learning_rates_in_one_jit():
+    """sigma (a train_state leaf) and learning_rate (a config leaf) are traced: one program for the sweep."""
+    env, config = CountdownEnv(episode_steps=4), tiny_config("htron", num_updates=3)  # dense reward
+
+    def train(rng, sigma, learning_rate):
+        return make_train(env, config.replace(learning_rate=learning_rate))(rng, sigma)
+
+    seeds = jax.random.split(jax.random.PRNGKey(0), 2)
+    sigmas, learning_rates = jnp.array([0.25, 0.5]), jnp.array([1e-3, 1e-2])
+    sweep = jax.jit(
+        jax.vmap(jax.vmap(jax.vmap(train, in_axes=(None, None, 0)), in_axes=(None, 0, None)), in_axes=(0, None, None))
+    )
+    params, metrics = sweep(seeds, sigmas, learning_rates)
+    assert metrics["return"].shape == (2, 2, 2, 3, 2)  # [seed, sigma, learning rate, update, env]
+    single = jax.jit(train)
+    for i, j, k in [(0, 0, 0), (1, 1, 0), (0, 1, 1)]:  # each cell equals the unbatched run
+        single_result = single(seeds[i], sigmas[j], learning_rates[k])
+        close = lambda a, b: np.testing.assert_allclose(a[i, j, k], b, rtol=1e-4, atol=1e-6)  # noqa: E731
+        jax.tree_util.tree_map(close, (params, metrics), single_result)
+    kernel = params["policy"]["params"]["out"]["kernel"]
+    assert not np.allclose(kernel[0, 0, 0], kernel[1, 0, 0])  # the seed,
+    assert not np.allclose(kernel[0, 0, 0], kernel[0, 1, 0])  # sigma
+    assert not np.allclose(kernel[0, 0, 0], kernel[0, 0, 1])  # and the learning rate change the result
+
+
+# ----------------------------------------------------------------------------- robustness
+
+
+@pytest.mark.parametrize("method", ["htron", "ppo_cauchy", "trpo_cauchy"])
+def test_training_is_nan_free_under_extreme_cauchy_samples(method):
+    trainer, run_3 = shared_trainer(method)
+    state, metrics = run_3(trainer.init(jax.random.PRNGKey(0), 1e6))  # raw samples up to ~1e13
+    state, metrics = run_3(state)
+    for leaf in jax.tree_util.tree_leaves((state.params, state.opt_state)):
+        assert np.all(np.isfinite(leaf))
+    for key, value in metrics.items():
+        assert np.all(np.isfinite(value)), key
+
+
+def test_reinforce_distribution_option_is_cauchy():
+    config = tiny_config("reinforce", distribution="cauchy")
+    params, metrics = jax.jit(make_train(PointGoalEnv(), config))(jax.random.PRNGKey(0), 1e6)
+    assert all(np.all(np.isfinite(x)) for x in jax.tree_util.tree_leaves((params, metrics)))
+
+
+@pytest.mark.parametrize(
+    "method,overrides,message",
+    [
+        ("htron", dict(gamma=1.5), r"gamma must be in \(0.0, 1.0\), got 1.5"),
+        ("htron", dict(grad_clip=0.0), r"grad_clip must be a finite number > 0, got 0.0"),
+        ("reinforce", dict(learning_rate=-1e-3), r"learning_rate must be a finite number > 0, got -0.001"),
+        ("htron", dict(num_envs=0), r"num_envs must be an integer >= 1, got 0"),
+        ("htron", dict(episode_length=2.5), r"episode_length must be an integer >= 1, got 2.5"),
+        ("htron", dict(hidden_sizes=[64, 64]), r"hidden_sizes must be a tuple of integers >= 1, got \[64, 64\]"),
+        ("ppo", dict(distribution="laplace"), r"distribution must be one of \['cauchy', 'gaussian'\], got 'laplace'"),
+        ("ppo", dict(num_envs=1, episode_length=300, num_minibatches=7), r"num_minibatches must divide .* = 300, got 7"),
+        ("ppo", dict(clip_eps=1.5), r"clip_eps must be in \(0.0, 1.0\), got 1.5"),
+        ("trpo", dict(max_kl=float("nan")), r"max_kl must be a finite number > 0, got nan"),
+        ("trpo", dict(backtrack_ratio=1.0), r"backtrack_ratio must be in \(0.0, 1.0\), got 1.0"),
+        ("htron", dict(gama=0.9), r"unknown config field\(s\) \['gama'\] for method 'htron'"),
+    ],
+)
+def test_bad_config_raises_a_clear_error(method, overrides, message):
+    with pytest.raises(ValueError, match=message):
+        make_config(method, **overrides)
+
+
+def test_bad_config_built_directly_is_rejected_by_make_trainer_and_unknown_method():
+    with pytest.raises(ValueError, match=r"gamma must be in \(0.0, 1.0\), got 1.5"):
+        make_trainer(PointGoalEnv(), HTRONConfig(gamma=1.5))
+    with pytest.raises(ValueError, match=r"method must be one of .* got 'sac'"):
+        make_config("sac")
+
+
+# ----------------------------------------------------------------------------- export
+
+
+def test_numpy_export_matches_the_jax_policy(tmp_path):
+    config = tiny_config("htron", action_bound=0.7, hidden_sizes=(16, 8))
+    trainer = make_trainer(PointGoalEnv(), config)
+    policy_params = trainer.init(jax.random.PRNGKey(0), 0.25).params["policy"]
+    policy_params = jax.tree_util.tree_map(lambda x: x, policy_params)  # a copy to edit
+    # a larger output layer pushes the mean out of the box for some states: the projection is exercised
+    policy_params["params"]["out"] = jax.tree_util.tree_map(lambda x: 300.0 * x, policy_params["params"]["out"])
+    obs = np.random.default_rng(0).normal(scale=3.0, size=(200, 2)).astype(np.float32)
+    expected = np.asarray(project_inf_norm(trainer.policy_network.apply(policy_params, jnp.asarray(obs)), 0.7))
+    assert 0.1 < np.mean(np.abs(expected) == np.float32(0.7)) < 0.9
+    exported = export_policy(policy_params, action_bound=config.action_bound)
+    np.testing.assert_allclose(exported.act(obs), expected, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(exported.act(obs[0]), expected[0], rtol=1e-5, atol=1e-5)  # unbatched
+    exported.save(tmp_path / "policy.npz")
+    np.testing.assert_array_equal(NumpyPolicy.load(tmp_path / "policy.npz").act(obs), exported.act(obs))
+
+
+def test_deterministic_evaluation_uses_the_projected_mean():
+    env = PointGoalEnv()
+    trainer = make_trainer(env, tiny_config("htron"))
+    state = trainer.init(jax.random.PRNGKey(0), 0.25)
+    evaluate = jax.jit(make_evaluate(env, trainer.policy_network, 1.0, num_episodes=3, episode_length=5))
+    metrics = evaluate(state.params["policy"], jax.random.PRNGKey(1))
+    assert metrics["return"].shape == (3,)
+    # the initial mean is ~0, so the robot barely moves and cannot reach a goal 0.6 away
+    np.testing.assert_array_equal(metrics["success"], 0.0)
+
+
+# ----------------------------------------------------------------------------- any Brax env
+
+
+@pytest.mark.slow  # ~13 s, mostly compiling Brax's physics step
+def test_runs_on_a_standard_brax_env():
+    from brax import envs
+
+    env = envs.get_environment("inverted_pendulum", backend="generalized")
+    config = make_config("htron", num_envs=2, episode_length=20, num_updates=2)
+    _, metrics = jax.jit(make_train(env, config))(jax.random.PRNGKey(0))
+    assert metrics["return"].shape == (2, 2)
+    assert np.all(metrics["length"] >= 1) and np.all(metrics["length"] <= 20)
+    np.testing.assert_array_equal(metrics["return"], metrics["length"])  # reward 1 per step, done step included

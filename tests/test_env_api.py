@@ -1,0 +1,99 @@
+"""API conformance of every registered env (MJX backend, the default): jit, vmap, shapes, no NaN."""
+
+from __future__ import annotations
+
+import brax.envs
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+
+EPISODE = 12
+
+
+def leaf_types(tree):
+    return jax.tree.map(lambda x: (jnp.asarray(x).dtype, jnp.asarray(x).shape, getattr(x, "weak_type", False)), tree)
+
+
+@pytest.mark.parametrize("name", sorted(envs.ENV_NAMES))
+def test_registered_env_runs_jitted_and_vmapped(compiled_env, name):
+    ce = compiled_env(name, episode_length=EPISODE)
+    env = ce.env
+    assert env.action_size == 2
+    expected_obs = {"htron_goal": 4, "htron_obstacles": 4 + 720, "htron_terrain": 6}[name]
+    assert env.observation_size == expected_obs
+
+    # Actions include NaN, inf and huge Cauchy-like samples: the state must stay finite.
+    raw = jnp.array([[1.0, 0.2], [jnp.nan, 0.5], [jnp.inf, -jnp.inf], [1e30, -1e30]] * 3, jnp.float32)
+    final, traj = ce.rollout(jax.random.PRNGKey(1), raw[:EPISODE])
+    assert traj.obs.shape == (EPISODE, expected_obs)
+    for leaf in jax.tree.leaves((traj.obs, traj.reward, traj.metrics, traj.pipeline_state.qpos)):
+        assert np.all(np.isfinite(np.asarray(leaf))), name
+    assert traj.done[-1] == 1.0, "episode_length must end the episode"
+    assert float(final.info["truncation"]) in (0.0, 1.0)
+
+    # reset and step return identical pytree types: jit(step) compiles once, scan carries work.
+    s0 = ce.reset(jax.random.PRNGKey(2))
+    s1 = ce.step(s0, jnp.zeros(2))
+    assert jax.tree.structure(s0) == jax.tree.structure(s1)
+    assert leaf_types(s0) == leaf_types(s1)
+
+    # vmap over episodes.
+    batched = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(3), 2))
+    assert batched.obs.shape == (2, expected_obs)
+
+    # Every reward term is reported per step, and they add up to the reward.
+    terms = {k: v for k, v in traj.metrics.items() if k.startswith("reward/")}
+    assert {"reward/heading", "reward/dist"} <= set(terms)
+    np.testing.assert_allclose(sum(terms.values()), traj.reward, rtol=1e-5, atol=1e-5)
+
+
+def test_same_seed_same_trajectory(compiled_env):
+    ce = compiled_env("htron_goal", episode_length=EPISODE)
+    acts = jnp.tile(jnp.array([0.8, 0.4]), (EPISODE, 1))
+    _, a = ce.rollout(jax.random.PRNGKey(7), acts)
+    _, b = ce.rollout(jax.random.PRNGKey(7), acts)
+    np.testing.assert_array_equal(np.asarray(a.pipeline_state.qpos), np.asarray(b.pipeline_state.qpos))
+    np.testing.assert_array_equal(np.asarray(a.reward), np.asarray(b.reward))
+
+
+def test_brax_registry_and_make_errors():
+    env = brax.envs.get_environment("htron_goal", backend="c")
+    assert isinstance(env, envs.HtronNavEnv) and env.config.scenario == "goal"
+    with pytest.raises(ValueError, match="unknown env 'htron_nope'"):
+        envs.make("htron_nope")
+    with pytest.raises(TypeError, match="unknown env option.*n_beamz"):
+        envs.make("htron_obstacles", n_beamz=10)
+    with pytest.raises(ValueError, match="episode_length must be a positive integer, got 0"):
+        envs.make("htron_goal", episode_length=0)
+    with pytest.raises(ValueError, match="backend must be 'mjx' or 'c', got 'gpu'"):
+        envs.make("htron_goal", backend="gpu")
+    with pytest.raises(ValueError, match="sigma_goal must be <= 0.1"):
+        envs.make("htron_goal", sigma_goal=0.5)
+    with pytest.raises(ValueError, match="n_beams \\(700\\) must be a multiple"):
+        envs.make("htron_obstacles", n_beams=700, lidar_terrain_stride=3)
+    with pytest.raises(ValueError, match="randomize_terrain needs backend='mjx'"):
+        envs.make("htron_goal", backend="c", randomize_terrain=True)
+
+
+def test_obstacles_random_per_reset_and_clear_of_start_goal():
+    env = envs.make("htron_obstacles", backend="c", n_beams=72)
+    states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), 16))
+    trees = np.asarray(states.info["obstacles"]["tree_xy"])
+    assert not np.allclose(trees[0], trees[1]), "placements must differ between resets"
+    start, goal = np.array(env.config.start), np.array(env.config.goal)
+    radii = np.asarray(states.info["obstacles"]["tree_r"])
+    for p in (start, goal):
+        assert np.all(np.linalg.norm(trees - p, axis=-1) - radii >= 2.5 - 1e-5)
+    # Nothing is within the collision distance at the start.
+    assert np.all(np.asarray(states.metrics["collisions"]) == 0)
+    assert np.all(np.min(np.asarray(states.info["scan"]), axis=-1) > env.config.d_collision)
+
+
+def test_randomized_start_goal_distance_range():
+    env = envs.make("htron_goal", backend="c", randomize_start_goal=True)
+    s = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 64))
+    d0 = np.asarray(s.info["d0"])
+    assert np.all((d0 >= 15.0 - 1e-4) & (d0 <= 25.0 + 1e-4)) and d0.std() > 1.0

@@ -1,0 +1,130 @@
+"""Each reward term against hand-computed values (Eqs. 3-5), and the termination rules."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from env_helpers import GRID, env_on
+
+from envs.config import NavConfig
+from envs.nav_env import reward_terms
+
+
+def terms(scenario="goal", d=20.0, d0=20.0, alpha=0.0, min_scan=5.0, roll=0.0, pitch=0.0, **cfg):
+    c = NavConfig(scenario=scenario, **cfg).validate()
+    out = reward_terms(c, jnp.float32(d), jnp.float32(d0), jnp.float32(alpha), jnp.float32(min_scan),
+                       jnp.float32(roll), jnp.float32(pitch))
+    return {k: float(v) for k, v in out.items()}
+
+
+def test_heading_indicator():
+    assert terms(alpha=0.0)["heading"] == 1.0
+    assert terms(alpha=math.pi / 4 - 1e-3)["heading"] == 1.0
+    assert terms(alpha=-(math.pi / 4 - 1e-3))["heading"] == 1.0
+    assert terms(alpha=math.pi / 4 + 1e-3)["heading"] == 0.0
+    assert terms(alpha=-3.0)["heading"] == 0.0
+
+
+def test_distance_bumps():
+    beta, sigma, d0 = 10.0, 0.05, 20.0
+    assert abs(terms(d=0.0)["dist"] - beta) < 1e-4  # at the goal: beta_g
+    assert abs(terms(d=d0 / 2)["dist"] - beta / 2) < 1e-4  # halfway: beta_g / 2
+    assert terms(d=d0 * 0.75)["dist"] < 1e-4  # elsewhere: ~zero (5 sigma from either bump)
+    assert terms(d=d0)["dist"] < 1e-6
+    # Gaussian shape: one sigma (in units of d0) from the goal gives beta * exp(-1/2).
+    assert abs(terms(d=sigma * d0)["dist"] - beta * math.exp(-0.5)) < 1e-4
+    assert abs(terms(d=d0 / 2 + sigma * d0)["dist"] - beta / 2 * math.exp(-0.5)) < 1e-4
+    assert abs(terms(d=0.0, beta_goal=3.0)["dist"] - 3.0) < 1e-5
+
+
+def test_collision_penalty():
+    assert terms("obstacles", min_scan=0.59)["obs"] == -100.0
+    assert terms("obstacles", min_scan=0.61)["obs"] == 0.0
+    assert "obs" not in terms("goal")
+
+
+def test_stability_penalty():
+    edge = math.pi / 4
+    assert terms("terrain", roll=edge + 1e-3)["stable"] == -5.0
+    assert terms("terrain", pitch=-(edge + 1e-3))["stable"] == -5.0
+    assert terms("terrain", roll=edge - 1e-3, pitch=-(edge - 1e-3))["stable"] == 0.0
+    assert "stable" not in terms("goal")
+
+
+def run(env, action, steps, state=None):
+    state = env.reset(jax.random.PRNGKey(0)) if state is None else state
+
+    def body(s, _):
+        s = env.step(s, jnp.asarray(action, jnp.float32))
+        return s, s
+
+    return jax.jit(lambda s: jax.lax.scan(body, s, None, steps))(state)
+
+
+def test_collision_ends_the_episode(tmp_path):
+    env = env_on(tmp_path, np.zeros((GRID, GRID)), name="htron_obstacles", n_beams=72, episode_length=100)
+    state = env.reset(jax.random.PRNGKey(0))
+    # A wall 3 m ahead of the robot (start (-10, 0), facing +x).
+    wall = {"wall_a": jnp.array([[-7.0, -3.0]]), "wall_b": jnp.array([[-7.0, 3.0]])}
+    obst = dict(state.info["obstacles"], **{k: jnp.concatenate([v[:0], wall[k]]) for k, v in wall.items()})
+    obst["tree_xy"] = jnp.full_like(obst["tree_xy"], 1e4)
+    state = state.replace(info=dict(state.info, obstacles=obst))
+    _, traj = run(env, [1.0, 0.0], 60, state)
+    done = np.asarray(traj.done)
+    first = int(np.argmax(done))
+    assert done[first] == 1 and 15 <= first <= 40, first  # ~2.4 m at 1 m/s
+    assert float(traj.metrics["reward/obs"][first]) == -100.0
+    assert float(traj.metrics["collisions"][first]) == 1.0
+    assert float(traj.metrics["success"][first]) == 0.0
+    x_at_hit = float(traj.pipeline_state.qpos[first, 0])
+    assert -7.0 - 0.6 - 0.15 <= x_at_hit <= -7.0 - 0.6 + 0.1
+
+
+def test_reaching_goal_success_and_end_at_goal_flag(tmp_path):
+    flat = np.zeros((GRID, GRID))
+    keep_going = env_on(tmp_path, flat, name="htron_goal", goal_xy=(-4.0, 0.0), episode_length=100)
+    _, traj = run(keep_going, [1.0, 0.0], 100)
+    reached = np.asarray(traj.metrics["reached_goal"])
+    first = int(np.argmax(reached))
+    assert reached[-1] == 1.0 and np.asarray(traj.done)[:99].max() == 0.0  # runs on past the goal
+    assert float(traj.metrics["steps_to_goal"][-1]) == first + 1  # the step count at first arrival
+    assert 45 <= first + 1 <= 65  # 5 m (6 m minus the 1 m goal radius) at ~1 m/s, 0.1 s steps
+    assert float(traj.metrics["success"][-1]) == 1.0
+    stop = env_on(tmp_path, flat, name="htron_goal", goal_xy=(-4.0, 0.0), episode_length=100, end_at_goal=True)
+    _, traj2 = run(stop, [1.0, 0.0], 100)
+    assert int(np.argmax(np.asarray(traj2.done))) == first
+
+
+def test_leaving_the_map_ends_the_episode(tmp_path):
+    env = env_on(tmp_path, np.zeros((GRID, GRID)), name="htron_goal", start_xy=(14.0, 0.0), goal_xy=(0.0, 5.0),
+                 episode_length=100)
+    _, traj = run(env, [1.0, 0.0], 100)
+    done = np.asarray(traj.done)
+    assert done.max() == 1 and float(traj.pipeline_state.qpos[int(np.argmax(done)), 0]) > 17.9
+    assert float(traj.info["truncation"][int(np.argmax(done))]) == 0.0
+
+
+def test_elevation_cost_is_norm_of_vertical_motion(tmp_path):
+    x = np.linspace(-20, 20, GRID)
+    heights = np.repeat((0.5 + 0.5 * np.sin(x / 2.0))[None, :], GRID, axis=0)
+    env = env_on(tmp_path, heights, name="htron_goal", episode_length=50)
+    _, traj = run(env, [1.0, 0.0], 50)
+    z = np.concatenate([[float(env.reset(jax.random.PRNGKey(0)).pipeline_state.qpos[2])],
+                        np.asarray(traj.pipeline_state.qpos[:, 2])])
+    np.testing.assert_allclose(float(traj.metrics["elevation_cost"][-1]), np.linalg.norm(np.diff(z)), rtol=1e-3)
+    assert float(traj.metrics["elevation_cost"][-1]) > 0.05
+
+
+@pytest.mark.parametrize("signed", [True, False])
+def test_alpha_goal_sign_convention(tmp_path, signed):
+    # Goal straight to the robot's left (+y while facing +x): alpha = +pi/2 (or |.| unsigned).
+    env = env_on(tmp_path, np.zeros((GRID, GRID)), name="htron_goal", goal_xy=(-10.0, 10.0), signed_alpha=signed)
+    obs = np.asarray(env.reset(jax.random.PRNGKey(0)).obs)
+    assert abs(obs[0] - 10.0) < 0.05 and abs(obs[1] - math.pi / 2) < 0.02
+    env_r = env_on(tmp_path, np.zeros((GRID, GRID)), name="htron_goal", goal_xy=(-10.0, -10.0), signed_alpha=signed)
+    obs_r = np.asarray(env_r.reset(jax.random.PRNGKey(0)).obs)
+    assert abs(obs_r[1] - (-math.pi / 2 if signed else math.pi / 2)) < 0.02
