@@ -76,7 +76,7 @@ class CPhysics:
         with self._lock:
             if self._pool is None:
                 self._pool = mujoco.rollout.Rollout(nthread=self.nthread)
-                self._datas = [mujoco.MjData(self.model) for _ in range(self.nthread)]
+                self._datas = [mujoco.MjData(self.model) for _ in range(max(self.nthread, 1))]
             out, _ = self._pool.rollout(self.model, self._datas, state, control)
         return out
 

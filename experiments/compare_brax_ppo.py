@@ -34,7 +34,6 @@ import time
 from importlib import metadata
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from htron_jax import evaluate_action_fn, make_config, make_evaluate, make_trainer

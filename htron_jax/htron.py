@@ -133,7 +133,8 @@ def make_algorithm(env, config: HTRONConfig) -> Algorithm:
         metrics = episode_metrics(transitions, final_env_state)
         metrics["train/horizon"] = horizon.astype(jnp.float32)
         metrics["train/surrogate"] = jnp.full((num_envs,), loss)
-        metrics["train/grad_inf_norm"] = jnp.full((num_envs,), optax.tree_utils.tree_max(jax.tree_util.tree_map(jnp.abs, grads)))
+        grad_inf_norm = optax.tree_utils.tree_max(jax.tree_util.tree_map(jnp.abs, grads))  # before the phi clip
+        metrics["train/grad_inf_norm"] = jnp.full((num_envs,), grad_inf_norm)
         new_state = state.replace(params=params, opt_state=opt_state, rng=rng, update_step=state.update_step + 1)
         return new_state, metrics
 

@@ -72,21 +72,21 @@ def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_lengt
             reward=jnp.broadcast_to(jnp.asarray(next_state.reward, jnp.float32), (num_envs,)),
             done=jnp.broadcast_to(jnp.asarray(next_state.done, jnp.float32), (num_envs,)),
         )
-        truncation = next_state.info.get("truncation", jnp.zeros((num_envs,)))
+        truncation = jnp.asarray(next_state.info.get("truncation", jnp.zeros((num_envs,))), jnp.float32)
+
+        def masked(x):  # a select, not a product: a NaN from stepping an ended episode stays out
+            return jnp.where(valid > 0, jnp.asarray(x, jnp.float32), 0.0)
+
         transition = Transition(
             obs=state.obs,
             action=raw_action,
-            reward=next_state.reward * valid,
-            done=next_state.done * valid,
-            truncated=jnp.asarray(truncation, jnp.float32) * next_state.done * valid,
+            reward=masked(next_state.reward),
+            done=masked(next_state.done),
+            truncated=masked(truncation * next_state.done),
             valid=valid,
             log_prob=log_prob,
             value=value,
-            reward_terms={
-                k: jnp.asarray(v, jnp.float32) * valid
-                for k, v in next_state.metrics.items()
-                if k.startswith(REWARD_TERM_PREFIX)
-            },
+            reward_terms={k: masked(v) for k, v in next_state.metrics.items() if k.startswith(REWARD_TERM_PREFIX)},
         )
         return _freeze(state.done > 0, next_state, state), transition
 

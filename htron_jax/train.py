@@ -64,7 +64,8 @@ def make_trainer(env, config) -> Trainer:
     call and the same N split over several calls give bit-identical results.
     """
     if type(config) not in _MODULE_BY_CONFIG:
-        raise ValueError(f"config must be one of {[c.__name__ for c in _MODULE_BY_CONFIG]}, got {type(config).__name__}")
+        names = [c.__name__ for c in _MODULE_BY_CONFIG]
+        raise ValueError(f"config must be one of {names}, got {type(config).__name__}")
     algorithm = _MODULE_BY_CONFIG[type(config)].make_algorithm(env, config)
 
     def run(train_state: TrainState, num_updates: int):

@@ -147,12 +147,15 @@ def trpo_step(policy_apply, distribution, params, sigma, batch: PolicyBatch, con
     kls, improvements = jax.vmap(evaluate)(fractions)
     accept = (kls <= config.max_kl) & (improvements > 0) & jnp.isfinite(kls) & jnp.isfinite(improvements)
     first = jnp.argmax(accept)  # largest accepted fraction (fractions decrease)
-    fraction = jnp.where(jnp.any(accept), fractions[first], 0.0)
-    new_params = _tree_axpy(fraction, full_step, params)
+    found = jnp.any(accept)
+    # select, not multiply by 0: a non-finite full step must not leak into the kept parameters
+    new_params = jax.tree_util.tree_map(
+        lambda p, s: jnp.where(found, p + fractions[first] * s, p), params, full_step
+    )
     diagnostics = {
-        "train/kl": jnp.where(jnp.any(accept), kls[first], 0.0),
-        "train/step_fraction": fraction,
-        "train/surrogate_improvement": jnp.where(jnp.any(accept), improvements[first], 0.0),
+        "train/kl": jnp.where(found, kls[first], 0.0),
+        "train/step_fraction": jnp.where(found, fractions[first], 0.0),
+        "train/surrogate_improvement": jnp.where(found, improvements[first], 0.0),
     }
     return new_params, diagnostics
 
@@ -204,10 +207,14 @@ def make_algorithm(env, config: TRPOConfig) -> Algorithm:
             policy.apply, distribution, state.params["policy"], state.sigma, batch, config
         )
 
+        value_targets = flat(targets)
+
+        def value_loss(value_params):
+            return 0.5 * masked_mean(jnp.square(value.apply(value_params, batch.obs)[..., 0] - value_targets), mask)
+
         def value_step(carry, _):
             value_params, opt_state = carry
-            loss_fn = lambda p: 0.5 * masked_mean(jnp.square(value.apply(p, batch.obs)[..., 0] - flat(targets)), mask)  # noqa: E731
-            loss, grads = jax.value_and_grad(loss_fn)(value_params)
+            loss, grads = jax.value_and_grad(value_loss)(value_params)
             updates, opt_state = value_optimizer().update(grads, opt_state, value_params)
             return (optax.apply_updates(value_params, updates), opt_state), loss
 

@@ -12,12 +12,10 @@ import envs
 
 
 class CompiledEnv:
-    """An env with jitted, vmapped reset and a jitted scan rollout of given actions."""
+    """An env with a jitted scan rollout of given actions (one MJX compile per env config)."""
 
     def __init__(self, env):
         self.env = env
-        self.reset = jax.jit(env.reset)
-        self.step = jax.jit(env.step)
 
         def rollout(rng, actions):
             state = env.reset(rng)

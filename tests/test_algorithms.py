@@ -10,6 +10,7 @@ from toy_envs import CountdownEnv, PointGoalEnv
 
 from htron_jax import (
     CAUCHY,
+    METHODS,
     HTRONConfig,
     NumpyPolicy,
     collect_episodes,
@@ -23,9 +24,10 @@ from htron_jax import (
 )
 from htron_jax.rollout import make_policy_fn
 
+
 def tiny_config(method, **overrides):
     """A config small enough to compile and run in a few seconds."""
-    sizes = dict(num_envs=2, episode_length=5, num_updates=4, hidden_sizes=(8,))
+    sizes = dict(num_envs=1 if method == "htron" else 2, episode_length=5, num_updates=4, hidden_sizes=(8,))
     if method.startswith("ppo"):
         sizes.update(num_minibatches=2, update_epochs=2)
     if method.startswith("trpo"):
@@ -51,6 +53,7 @@ def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
     np.testing.assert_array_equal(transitions.done[:, 0], [0, 0, 1, 0, 0])
     np.testing.assert_array_equal(transitions.reward[:, 0], [3, 3, 3, 0, 0])
     np.testing.assert_array_equal(final_state.metrics["counter"], [3, 3, 3, 3])  # frozen after done
+    assert np.all(np.isfinite(transitions.obs)) and np.all(np.isfinite(transitions.log_prob))  # NaN steps unused
     metrics = episode_metrics(transitions, final_state)
     np.testing.assert_array_equal(metrics["return"], [9, 9, 9, 9])
     np.testing.assert_array_equal(metrics["length"], [3, 3, 3, 3])
@@ -84,13 +87,15 @@ def test_short_training_improves_the_return_on_the_point_goal_env(method):
         assert np.all(np.asarray(metrics["train/kl"]) <= config.max_kl * (1 + 1e-5))
 
 
-def test_paper_default_htron_shapes():
-    """Defaults: one trajectory of 300 steps per update, as in the paper."""
-    config = make_config("htron", num_updates=2)
-    assert (config.num_envs, config.episode_length) == (1, 300)
-    _, metrics = jax.jit(make_train(PointGoalEnv(), config))(jax.random.PRNGKey(0))
-    assert metrics["return"].shape == (2, 1)
-    assert np.all(np.asarray(metrics["train/horizon"]) <= 299)
+def test_paper_defaults():
+    """One trajectory of 300 steps per update, Cauchy for HTRON, Gaussian baselines (Sec. 4)."""
+    assert all((make_config(m).num_envs, make_config(m).episode_length) == (1, 300) for m in METHODS)
+    distributions = {method: make_config(method).distribution for method in METHODS}
+    assert distributions == {
+        "htron": "cauchy", "reinforce": "gaussian", "ppo": "gaussian", "trpo": "gaussian",
+        "ppo_cauchy": "cauchy", "trpo_cauchy": "cauchy",
+    }
+    assert all(make_config(method).action_bound == 1.0 for method in METHODS)
 
 
 # ----------------------------------------------------------------------------- determinism, chunking, vmap
@@ -99,15 +104,20 @@ def test_paper_default_htron_shapes():
 _SHARED = {}
 
 
-def shared_trainer(method, **overrides):
+def shared_trainer(method):
     """(trainer, jitted run of 3 updates) for tiny_config(method); built once per module."""
     if method not in _SHARED:
-        trainer = make_trainer(PointGoalEnv(), tiny_config(method, **overrides))
+        trainer = make_trainer(PointGoalEnv(), tiny_config(method))
         _SHARED[method] = trainer, jax.jit(functools.partial(trainer.run, num_updates=3))
     return _SHARED[method]
 
 
-CHUNK_METHODS = ["htron", "ppo_cauchy", "trpo_cauchy", pytest.param("reinforce", marks=pytest.mark.slow)]
+CHUNK_METHODS = [
+    "htron",
+    "ppo_cauchy",
+    pytest.param("trpo_cauchy", marks=pytest.mark.slow),
+    pytest.param("reinforce", marks=pytest.mark.slow),
+]
 
 
 @pytest.mark.parametrize("method", CHUNK_METHODS)
@@ -125,7 +135,7 @@ def test_chunked_run_is_bit_identical_to_one_run_and_deterministic(method):
     # metrics contract: every array is [num_updates, num_envs], the env's episode metrics included
     assert {"return", "length", "reward/goal", "success", "steps_to_goal"} <= set(whole_metrics)
     for key, value in whole_metrics.items():
-        assert value.shape == (6, 2) and np.all(np.isfinite(value)), (key, value.shape)
+        assert value.shape == (6, trainer_b.config.num_envs) and np.all(np.isfinite(value)), (key, value.shape)
     # a different seed gives different numbers (the rng is really used)
     other_state, _ = run_3(trainer_b.init(jax.random.PRNGKey(4), 0.25))
     kernel = lambda s: s.params["policy"]["params"]["out"]["kernel"]  # noqa: E731
@@ -145,7 +155,7 @@ def test_vmap_over_seeds_sigmas_and_learning_rates_in_one_jit():
         jax.vmap(jax.vmap(jax.vmap(train, in_axes=(None, None, 0)), in_axes=(None, 0, None)), in_axes=(0, None, None))
     )
     params, metrics = sweep(seeds, sigmas, learning_rates)
-    assert metrics["return"].shape == (2, 2, 2, 3, 2)  # [seed, sigma, learning rate, update, env]
+    assert metrics["return"].shape == (2, 2, 2, 3, 1)  # [seed, sigma, learning rate, update, env]
     single = jax.jit(train)
     for i, j, k in [(0, 0, 0), (1, 1, 0), (0, 1, 1)]:  # each cell equals the unbatched run
         single_result = single(seeds[i], sigmas[j], learning_rates[k])

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate, stats
 
-from htron_jax.distributions import CAUCHY, GAUSSIAN, get_distribution, project_inf_norm
+from htron_jax.distributions import CAUCHY, get_distribution, project_inf_norm
 from htron_jax.networks import make_policy_network, make_value_network
 
 SCIPY = {"gaussian": stats.norm, "cauchy": stats.cauchy}
@@ -103,9 +103,10 @@ def test_projection_clips_each_coordinate_and_maps_nan_to_zero():
     np.testing.assert_array_equal(project_inf_norm(a, 0.5), np.float32([-0.5, -0.5, 0.0, 0.5, 0.5, 0.0, 0.5, -0.5]))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(
-    st.lists(st.floats(-1e6, 1e6, allow_nan=False, width=32), min_size=1, max_size=4),
+    # XLA on CPU flushes float32 subnormals to zero, so they are left out
+    st.lists(st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False, width=32), min_size=1, max_size=4),
     st.floats(0.125, 5.0, width=32),
     st.integers(0, 2**31 - 1),
 )

@@ -14,7 +14,7 @@ EPISODE = 12
 
 
 def leaf_types(tree):
-    return jax.tree.map(lambda x: (jnp.asarray(x).dtype, jnp.asarray(x).shape, getattr(x, "weak_type", False)), tree)
+    return jax.tree.map(lambda x: (x.dtype, x.shape, getattr(x, "weak_type", False)), tree)
 
 
 @pytest.mark.parametrize("name", sorted(envs.ENV_NAMES))
@@ -34,14 +34,15 @@ def test_registered_env_runs_jitted_and_vmapped(compiled_env, name):
     assert traj.done[-1] == 1.0, "episode_length must end the episode"
     assert float(final.info["truncation"]) in (0.0, 1.0)
 
-    # reset and step return identical pytree types: jit(step) compiles once, scan carries work.
-    s0 = ce.reset(jax.random.PRNGKey(2))
-    s1 = ce.step(s0, jnp.zeros(2))
+    # reset and step return identical pytree types (dtype, shape, weak type): jit(step) then
+    # compiles once and scan carries work. eval_shape traces without compiling.
+    s0 = jax.eval_shape(env.reset, jax.random.PRNGKey(2))
+    s1 = jax.eval_shape(env.step, s0, jax.ShapeDtypeStruct((2,), jnp.float32))
     assert jax.tree.structure(s0) == jax.tree.structure(s1)
     assert leaf_types(s0) == leaf_types(s1)
 
     # vmap over episodes.
-    batched = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(3), 2))
+    batched = jax.eval_shape(jax.vmap(env.reset), jax.random.split(jax.random.PRNGKey(3), 2))
     assert batched.obs.shape == (2, expected_obs)
 
     # Every reward term is reported per step, and they add up to the reward.

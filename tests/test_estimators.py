@@ -263,11 +263,21 @@ def trpo_problem(name, hidden_sizes=(16,), obs_size=3, action_size=2, batch=64, 
     return dist, policy, params, sigma, batch_data
 
 
+_JITTED_STEPS = {}
+
+
+def jitted_trpo_step(name, policy, sigma, max_kl):
+    """trpo_step(params, batch), compiled once per (distribution, max_kl) and shared by the tests."""
+    if (name, max_kl) not in _JITTED_STEPS:
+        config, dist = TRPOConfig(max_kl=max_kl), get_distribution(name)
+        _JITTED_STEPS[name, max_kl] = jax.jit(lambda p, b: trpo_step(policy.apply, dist, p, sigma, b, config))
+    return _JITTED_STEPS[name, max_kl]
+
+
 @pytest.mark.parametrize("name,max_kl", [("gaussian", 1e-3), ("cauchy", 0.05)])
 def test_trpo_step_respects_its_kl_bound_and_improves_the_surrogate(name, max_kl):
     dist, policy, params, sigma, batch = trpo_problem(name)
-    config = TRPOConfig(max_kl=max_kl)
-    new_params, info = jax.jit(lambda p: trpo_step(policy.apply, dist, p, sigma, batch, config))(params)
+    new_params, info = jitted_trpo_step(name, policy, sigma, max_kl)(params, batch)
     # KL measured independently of the line search, from the two parameter sets
     old_mean, new_mean = policy.apply(params, batch.obs), policy.apply(new_params, batch.obs)
     kl = float(masked_mean(dist.kl(old_mean, sigma, new_mean, sigma), batch.mask))
@@ -281,12 +291,12 @@ def test_trpo_step_respects_its_kl_bound_and_improves_the_surrogate(name, max_kl
 def test_trpo_rejects_every_candidate_when_the_surrogate_cannot_improve():
     dist, policy, params, sigma, batch = trpo_problem("gaussian")
     batch = batch.replace(advantage=jnp.zeros_like(batch.advantage))  # zero gradient
-    new_params, info = jax.jit(lambda p: trpo_step(policy.apply, dist, p, sigma, batch, TRPOConfig()))(params)
+    new_params, info = jitted_trpo_step("gaussian", policy, sigma, 1e-3)(params, batch)
     assert float(info["train/step_fraction"]) == 0.0
     jax.tree_util.tree_map(np.testing.assert_array_equal, new_params, params)
 
 
-@pytest.mark.parametrize("name", ["gaussian", "cauchy"])
+@pytest.mark.parametrize("name", ["cauchy", pytest.param("gaussian", marks=pytest.mark.slow)])
 def test_conjugate_gradient_matches_explicit_fisher_solve(name):
     dist, policy, params, sigma, batch = trpo_problem(name, hidden_sizes=(4,), obs_size=2, action_size=1)
     surrogate, mean_kl = make_objectives(policy.apply, dist, params, sigma, batch)

@@ -56,7 +56,8 @@ class CountdownEnv(Env):
 
     Each step pays reward 3 = `reward/one` (1) + `reward/two` (2); `counter` is an
     episode-so-far metric equal to the number of steps taken; the observation counts steps too.
-    `action_log` records the last action the env received, to check projection.
+    `info['last_action']` records the last action the env received, to check the projection.
+    Stepping an episode that already ended returns NaN observations, rewards and metrics.
     """
 
     def __init__(self, episode_steps=3, action_size=2):
@@ -72,9 +73,11 @@ class CountdownEnv(Env):
     def step(self, state, action):
         counter = state.metrics["counter"] + 1.0
         done = (counter >= self.episode_steps).astype(jnp.float32)
-        metrics = {"reward/one": jnp.ones(()), "reward/two": 2.0 * jnp.ones(()), "counter": counter}
+        # stepping an episode that already ended returns NaN everywhere: the rollout must never use it
+        poison = jnp.where(state.done > 0, jnp.nan, 1.0)
+        metrics = {"reward/one": poison, "reward/two": 2.0 * poison, "counter": counter * poison}
         return state.replace(
-            obs=counter[None], reward=3.0 * jnp.ones(()), done=done, metrics=metrics, info={"last_action": action}
+            obs=counter[None] * poison, reward=3.0 * poison, done=done, metrics=metrics, info={"last_action": action}
         )
 
     @property

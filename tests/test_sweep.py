@@ -1,0 +1,124 @@
+"""The sweep runner: resume after a SIGKILL gives identical results, atomic writes, manifest,
+and sharding over 2 forced host devices. Tiny configuration: 20-step episodes, C physics."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from experiments import provenance
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+SWEEP_SCRIPT = textwrap.dedent(
+    """
+    import sys, numpy as np
+    from experiments.sweep import RunSpec, run_sweep
+    spec = RunSpec("htron", "goal", seeds=(0, 1), sigmas=(0.25,), num_updates={updates}, chunk_updates=1,
+                   env_overrides=(("backend", "c"), ("episode_length", 20)))
+    r = run_sweep(spec, checkpoint_dir=sys.argv[1])
+    np.savez(sys.argv[2], **r.metrics)
+    import jax
+    print("devices", len(jax.devices()), "resumed", r.resumed_from)
+    """
+)
+
+
+def run_script(args, updates, env=None, wait=True):
+    cmd = [sys.executable, "-c", SWEEP_SCRIPT.format(updates=updates), *args]
+    full_env = dict(os.environ, PYTHONPATH=ROOT, **(env or {}))
+    if wait:
+        return subprocess.run(cmd, cwd=ROOT, env=full_env, capture_output=True, text=True, timeout=300)
+    return subprocess.Popen(cmd, cwd=ROOT, env=full_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def load(path):
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    d = tmp_path_factory.mktemp("clean")
+    out = run_script([str(d / "ckpt"), str(d / "m.npz")], updates=30)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return load(d / "m.npz")
+
+
+def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
+    ckpt = tmp_path / "ckpt"
+    proc = run_script([str(ckpt), str(tmp_path / "m.npz")], updates=30, wait=False)
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        files = list(ckpt.glob("*.msgpack")) if ckpt.exists() else []
+        if files:
+            time.sleep(0.3)  # let it get a few chunks further, then kill it mid-run
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    assert not (tmp_path / "m.npz").exists()
+    # No temp files or half-written checkpoints left behind are ever read: the checkpoint is complete.
+    out = run_script([str(ckpt), str(tmp_path / "m.npz")], updates=30)
+    assert out.returncode == 0, out.stderr[-2000:]
+    resumed = int(out.stdout.split("resumed")[1])
+    assert 0 < resumed < 30, out.stdout
+    got = load(tmp_path / "m.npz")
+    assert got.keys() == uninterrupted.keys()
+    for k in got:
+        np.testing.assert_array_equal(got[k], uninterrupted[k], err_msg=k)
+
+
+def test_sharding_over_two_forced_host_devices(tmp_path, uninterrupted):
+    out = run_script([str(tmp_path / "ckpt"), str(tmp_path / "m.npz")], updates=30,
+                     env={"XLA_FLAGS": "--xla_force_host_platform_device_count=2"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "devices 2" in out.stdout
+    got = load(tmp_path / "m.npz")
+    for k in got:  # same numbers, whatever the device count (up to float reassociation)
+        np.testing.assert_allclose(got[k], uninterrupted[k], rtol=1e-5, atol=1e-5, err_msg=k)
+
+
+def test_atomic_write_never_leaves_a_partial_file(tmp_path):
+    target = tmp_path / "out.csv"
+    provenance.atomic_write_text(str(target), "old\n")
+
+    class Boom(Exception):
+        pass
+
+    with pytest.raises(Boom):
+        with provenance.atomic_open(str(target)) as f:
+            f.write("half of a new fi")
+            raise Boom()
+    assert target.read_text() == "old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]  # temp file removed
+
+
+def test_manifest_records_what_is_needed_to_trace_a_number(tmp_path):
+    m = provenance.manifest(config={"a": 1}, seeds=[0, 1], wall_time_s=1.234)
+    for key in ("command", "git_commit", "config", "seeds", "packages", "device", "wall_time_s", "date_utc"):
+        assert key in m, key
+    assert m["seeds"] == [0, 1] and m["wall_time_s"] == 1.23
+    assert m["packages"]["jax"] and m["packages"]["mujoco"]
+    provenance.atomic_write_json(str(tmp_path / "manifest.json"), m)
+    assert json.loads((tmp_path / "manifest.json").read_text())["config"] == {"a": 1}
+
+
+def test_run_spec_validation_and_key():
+    from experiments.sweep import RunSpec
+
+    with pytest.raises(ValueError, match="sigmas must be positive finite numbers, got \\(-1.0,\\)"):
+        RunSpec("htron", "goal", sigmas=(-1.0,)).validate()
+    with pytest.raises(ValueError, match="num_updates must be a positive integer, got 0"):
+        RunSpec("htron", "goal", num_updates=0).validate()
+    a, b = RunSpec("htron", "goal"), RunSpec("htron", "goal", seeds=(0, 1))
+    assert a.key() != b.key() and a.key() == RunSpec("htron", "goal").key()
