@@ -80,23 +80,19 @@ class CPhysics:
             out, _ = self._pool.rollout(self.model, self._datas, state, control)
         return out
 
-    def _host_step(self, qpos, qvel, time, ctrl):
-        qpos, qvel, time, ctrl = (np.asarray(x) for x in (qpos, qvel, time, ctrl))
-        batch_shape = qpos.shape[:-1]
-        n = int(np.prod(batch_shape)) if batch_shape else 1
-        state = np.concatenate(
-            [np.reshape(time, (n, 1)), np.reshape(qpos, (n, self.nq)), np.reshape(qvel, (n, self.nv))],
-            axis=1,
-        ).astype(np.float64)
-        control = np.reshape(ctrl, (n, 1, -1)).astype(np.float64)
-        control = np.ascontiguousarray(np.broadcast_to(control, (n, robot.SUBSTEPS, control.shape[-1])))
+    def _host_step(self, packed):
+        """packed (..., time | qpos | qvel | ctrl) -> (..., time | qpos | qvel) after SUBSTEPS steps.
+
+        One array in and one out: each callback argument costs ~25 us of JAX overhead."""
+        packed = np.asarray(packed)
+        batch_shape = packed.shape[:-1]
+        flat = packed.reshape(-1, packed.shape[-1]).astype(np.float64)
+        nstate = 1 + self.nq + self.nv
+        state = np.ascontiguousarray(flat[:, :nstate])
+        control = np.ascontiguousarray(np.broadcast_to(flat[:, None, nstate:], (flat.shape[0], robot.SUBSTEPS,
+                                                                                 flat.shape[1] - nstate)))
         out = self._rollout(state, control)
-        last = out[:, -1]
-        return (
-            last[:, 1 : 1 + self.nq].reshape(*batch_shape, self.nq).astype(np.float32),
-            last[:, 1 + self.nq :].reshape(*batch_shape, self.nv).astype(np.float32),
-            last[:, 0].reshape(batch_shape).astype(np.float32),
-        )
+        return out[:, -1].reshape(*batch_shape, nstate).astype(np.float32)
 
     def init(self, qpos, qvel):
         return CPhysicsState(qpos=qpos, qvel=qvel, time=jnp.zeros((), jnp.float32))
@@ -104,14 +100,12 @@ class CPhysics:
     def step(self, state: CPhysicsState, ctrl, hfield_data=None):
         if hfield_data is not None:
             raise ValueError("the C physics backend does not support per-episode terrain; use backend='mjx'")
-        shapes = (
-            jax.ShapeDtypeStruct(state.qpos.shape, jnp.float32),
-            jax.ShapeDtypeStruct(state.qvel.shape, jnp.float32),
-            jax.ShapeDtypeStruct(state.time.shape, jnp.float32),
+        packed = jnp.concatenate([state.time[..., None], state.qpos, state.qvel, ctrl.astype(jnp.float32)], -1)
+        out = jax.pure_callback(
+            self._host_step, jax.ShapeDtypeStruct(packed.shape[:-1] + (1 + self.nq + self.nv,), jnp.float32),
+            packed, vmap_method="broadcast_all",
         )
-        qpos, qvel, time = jax.pure_callback(
-            self._host_step, shapes, state.qpos, state.qvel, state.time, ctrl, vmap_method="broadcast_all"
-        )
+        time, qpos, qvel = out[..., 0], out[..., 1 : 1 + self.nq], out[..., 1 + self.nq :]
         return CPhysicsState(qpos=qpos, qvel=qvel, time=time)
 
 

@@ -58,9 +58,24 @@ class RunSpec:
         return d
 
     def key(self) -> str:
-        """Names the checkpoint: any change to the spec starts a fresh run."""
-        blob = json.dumps(self.as_dict(), sort_keys=True, default=str).encode()
+        """Names the checkpoint: any change to the spec, or to the code that trains (envs/,
+        htron_jax/ less the planners), starts a fresh run instead of resuming a stale one."""
+        blob = json.dumps({**self.as_dict(), "code": code_fingerprint()}, sort_keys=True, default=str).encode()
         return f"{self.method}-{self.scenario}-{hashlib.sha256(blob).hexdigest()[:12]}"
+
+
+@functools.lru_cache(maxsize=None)
+def code_fingerprint() -> str:
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    digest = hashlib.sha256()
+    for package in ("envs", "htron_jax"):
+        for folder, dirs, files in sorted(os.walk(os.path.join(root, package))):
+            dirs[:] = sorted(d for d in dirs if d not in ("planners", "__pycache__"))
+            for name in sorted(files):
+                if name.endswith((".py", ".xml")):
+                    with open(os.path.join(folder, name), "rb") as f:
+                        digest.update(name.encode() + f.read())
+    return digest.hexdigest()[:16]
 
 
 def build(spec: RunSpec):
