@@ -42,7 +42,7 @@ class Transition(NamedTuple):
 PolicyFn = Callable[[jax.Array, jax.Array], tuple]
 
 
-def freeze_ended(ended, new_state, old_state):
+def _freeze(ended, new_state, old_state):
     """Keep old_state where the episode had already ended (ended: [num_envs])."""
 
     def select(new, old):
@@ -88,7 +88,7 @@ def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_lengt
             value=value,
             reward_terms={k: masked(v) for k, v in next_state.metrics.items() if k.startswith(REWARD_TERM_PREFIX)},
         )
-        return freeze_ended(state.done > 0, next_state, state), transition
+        return _freeze(state.done > 0, next_state, state), transition
 
     final_state, transitions = jax.lax.scan(step, state, jax.random.split(step_rng, episode_length))
     return transitions, final_state

@@ -12,7 +12,8 @@ from typing import Callable
 import jax
 import jax.numpy as jnp
 
-from htron_jax.rollout import REWARD_TERM_PREFIX, Transition, freeze_ended, episode_metrics
+from htron_jax.rollout import REWARD_TERM_PREFIX, Transition, episode_metrics
+from htron_jax.rollout import _freeze as freeze_ended  # noqa: the rollout's own freeze rule, shared on purpose
 
 ActFn = Callable  # act(state) -> action [2] for one unbatched env state
 
