@@ -69,12 +69,12 @@ def code_fingerprint() -> str:
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     digest = hashlib.sha256()
     for package in ("envs", "htron_jax"):
-        for folder, dirs, files in sorted(os.walk(os.path.join(root, package))):
+        for folder, dirs, files in os.walk(os.path.join(root, package)):  # top-down: prune in place
             dirs[:] = sorted(d for d in dirs if d not in ("planners", "__pycache__"))
             for name in sorted(files):
                 if name.endswith((".py", ".xml")):
                     with open(os.path.join(folder, name), "rb") as f:
-                        digest.update(name.encode() + f.read())
+                        digest.update(os.path.relpath(os.path.join(folder, name), root).encode() + f.read())
     return digest.hexdigest()[:16]
 
 
