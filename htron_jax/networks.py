@@ -6,9 +6,12 @@ MEAN only: the scale sigma is fixed and lives in the train state as a traced flo
 parameters, so one compiled program can be vmapped over sigma. PPO and TRPO add a value network
 with the same torso and a scalar head.
 
-Initialisation (PPO-style): orthogonal kernels with gain sqrt(2) on hidden layers; the policy's
-output layer has gain 0.01 so the initial mean is ~0 (the centre of the action box) for every
-state; the value head has gain 1.
+Initialisation: variance-scaled uniform kernels with gain sqrt(2) on hidden layers (the scale of
+PPO's usual orthogonal init); the policy's output layer has gain 0.01 so the initial mean is ~0
+(the centre of the action box) for every state; the value head has gain 1.
+Not orthogonal init: under `vmap` over seeds it becomes a batched QR (LAPACK), whose parallel
+batch loop deadlocked XLA's 2-thread CPU pool here (two QRs each waiting for a free worker).
+Plain random kernels need no linear algebra.
 """
 
 from typing import Sequence
@@ -18,6 +21,11 @@ import jax.numpy as jnp
 import numpy as np
 
 DEFAULT_HIDDEN_SIZES = (64, 64)
+
+
+def scaled_init(gain: float):
+    """Uniform kernels with variance gain^2 / mean(fan_in, fan_out): no QR, safe under vmap."""
+    return nn.initializers.variance_scaling(gain**2, "fan_avg", "uniform")
 
 
 class MLP(nn.Module):
@@ -30,9 +38,9 @@ class MLP(nn.Module):
     @nn.compact
     def __call__(self, x):
         for i, width in enumerate(self.hidden_sizes):
-            x = nn.Dense(width, kernel_init=nn.initializers.orthogonal(np.sqrt(2.0)), name=f"hidden_{i}")(x)
+            x = nn.Dense(width, kernel_init=scaled_init(np.sqrt(2.0)), name=f"hidden_{i}")(x)
             x = jnp.tanh(x)
-        return nn.Dense(self.out_size, kernel_init=nn.initializers.orthogonal(self.out_gain), name="out")(x)
+        return nn.Dense(self.out_size, kernel_init=scaled_init(self.out_gain), name="out")(x)
 
 
 def make_policy_network(action_size: int, hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES) -> MLP:

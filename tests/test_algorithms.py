@@ -260,3 +260,17 @@ def test_runs_on_a_standard_brax_env():
     assert metrics["return"].shape == (2, 2)
     assert np.all(metrics["length"] >= 1) and np.all(metrics["length"] <= 20)
     np.testing.assert_array_equal(metrics["return"], metrics["length"])  # reward 1 per step, done step included
+
+
+def test_vmapped_init_uses_no_lapack():
+    """Batched QR (orthogonal init under vmap) deadlocked XLA's 2-thread CPU pool: keep
+    network initialisation free of linear-algebra kernels."""
+    from htron_jax.networks import make_policy_network, make_value_network
+
+    obs = jnp.zeros((724,))
+    for net in (make_policy_network(2), make_value_network()):
+        jaxpr = str(jax.make_jaxpr(jax.vmap(lambda k, n=net: n.init(k, obs)))(jax.random.split(jax.random.PRNGKey(0), 6)))
+        import re
+
+        found = re.findall(r"\b(qr|householder_product|geqrf|cholesky|eigh|svd|lu)\b", jaxpr)
+        assert not found, found
