@@ -85,6 +85,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS):
                     bar.set_postfix(steps_s=f"{steps_per_s:,.0f}")
 
                 result = run_sweep(spec, checkpoint_dir(), progress=cb)
+                bar.update((spec.num_updates - seen["done"]) * n_seeds)  # runs restored from a checkpoint
                 results[(method, scenario)] = result
     finally:
         bar.close()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import envs
+import envs.terrain
 
 EPISODE = 12
 
@@ -98,3 +99,21 @@ def test_randomized_start_goal_distance_range():
     s = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 64))
     d0 = np.asarray(s.info["d0"])
     assert np.all((d0 >= 15.0 - 1e-4) & (d0 <= 25.0 + 1e-4)) and d0.std() > 1.0
+
+
+@pytest.mark.slow
+def test_randomized_terrain_per_episode_under_mjx():
+    """MJX traces hfield_data: each episode may get its own procedural terrain (grid static)."""
+    env = envs.make("htron_terrain", randomize_terrain=True, episode_length=5, terrain_grid=64)
+    states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), 2))
+    h = np.asarray(states.info["heights"])
+    assert h.shape == (2, 64, 64) and not np.allclose(h[0], h[1])
+    step = jax.jit(jax.vmap(env.step))
+    for _ in range(5):
+        states = step(states, jnp.tile(jnp.array([1.0, 0.0]), (2, 1)))
+    assert np.all(np.isfinite(np.asarray(states.pipeline_state.qpos)))
+    # The robot stands on its own episode's terrain, not the other's.
+    for i in range(2):
+        ground = float(envs.terrain.height_at(h[i], env.hfield.half_x, env.hfield.half_y,
+                                              states.pipeline_state.qpos[i, 0], states.pipeline_state.qpos[i, 1]))
+        assert abs(float(states.pipeline_state.qpos[i, 2]) - ground - 0.27) < 0.15
