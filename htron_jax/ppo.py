@@ -20,7 +20,7 @@ from htron_jax.advantages import generalized_advantages, masked_mean, masked_nor
 from htron_jax.distributions import get_distribution
 from htron_jax.networks import DEFAULT_HIDDEN_SIZES, make_policy_network, make_value_network
 from htron_jax.rollout import check_env, collect_episodes, episode_metrics, make_policy_fn
-from htron_jax.train_state import Algorithm, TrainState
+from htron_jax.train_state import Algorithm, TrainState, fresh_train_state
 
 
 @struct.dataclass
@@ -97,13 +97,7 @@ def make_algorithm(env, config: PPOConfig) -> Algorithm:
         rng, policy_rng, value_rng = jax.random.split(rng, 3)
         dummy_obs = jnp.zeros((1, obs_size))
         params = {"policy": policy.init(policy_rng, dummy_obs), "value": value.init(value_rng, dummy_obs)}
-        return TrainState(
-            params=params,
-            opt_state=optimizer().init(params),
-            sigma=jnp.asarray(sigma, jnp.float32),
-            rng=rng,
-            update_step=jnp.zeros((), jnp.int32),
-        )
+        return fresh_train_state(params, optimizer(), sigma, rng)
 
     def loss_fn(params, sigma, minibatch):
         obs, action, old_log_prob, advantage, target, mask = minibatch

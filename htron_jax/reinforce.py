@@ -15,7 +15,7 @@ from htron_jax.distributions import get_distribution
 from htron_jax.htron import clipped_adam
 from htron_jax.networks import DEFAULT_HIDDEN_SIZES, make_policy_network
 from htron_jax.rollout import check_env, collect_episodes, episode_metrics, make_policy_fn
-from htron_jax.train_state import Algorithm, TrainState
+from htron_jax.train_state import Algorithm, TrainState, fresh_train_state
 
 
 @struct.dataclass
@@ -69,13 +69,7 @@ def make_algorithm(env, config: ReinforceConfig) -> Algorithm:
     def init(rng, sigma):
         rng, init_rng = jax.random.split(rng)
         params = {"policy": policy.init(init_rng, jnp.zeros((1, obs_size)))}
-        return TrainState(
-            params=params,
-            opt_state=optimizer().init(params),
-            sigma=jnp.asarray(sigma, jnp.float32),
-            rng=rng,
-            update_step=jnp.zeros((), jnp.int32),
-        )
+        return fresh_train_state(params, optimizer(), sigma, rng)
 
     def update(state: TrainState):
         rng, rollout_rng = jax.random.split(state.rng)

@@ -3,6 +3,7 @@
 from typing import Any, Callable, NamedTuple
 
 import jax
+import jax.numpy as jnp
 from flax import struct
 
 
@@ -19,6 +20,17 @@ class TrainState:
     sigma: jax.Array  # fixed policy scale: a traced float so vmap over sigma needs no recompile
     rng: jax.Array
     update_step: jax.Array  # number of policy updates done so far (int32)
+
+
+def fresh_train_state(params, optimizer, sigma, rng) -> TrainState:
+    """The state before the first update: optimiser initialised on `params`, step 0."""
+    return TrainState(
+        params=params,
+        opt_state=optimizer.init(params),
+        sigma=jnp.asarray(sigma, jnp.float32),
+        rng=rng,
+        update_step=jnp.zeros((), jnp.int32),
+    )
 
 
 class Algorithm(NamedTuple):
