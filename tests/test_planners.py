@@ -55,16 +55,21 @@ def wall_states(wall_env):
     return jax.jit(jax.vmap(reset))(jax.random.split(jax.random.PRNGKey(0), EPISODES))
 
 
-@pytest.fixture(scope="module")
-def dwa_wall_run(wall_env):
-    act = make_planner("dwa", wall_env)
+def planner_run(env, name, steps):
+    """Jitted (episode metrics, poses) of planner `name` from given start states."""
+    act = make_planner(name, env)
 
     @jax.jit
     def run(states):
-        final, transitions, poses = run_episodes(wall_env, act, states, 400)
+        final, transitions, poses = run_episodes(env, act, states, steps)
         return episode_metrics(transitions, final), poses
 
     return run
+
+
+@pytest.fixture(scope="module")
+def dwa_wall_run(wall_env):
+    return planner_run(wall_env, "dwa", 400)
 
 
 @pytest.fixture(scope="module")
@@ -79,14 +84,7 @@ def ridge_states(ridge_env):
 
 @pytest.fixture(scope="module")
 def ego_ridge_run(ridge_env):
-    act = make_planner("ego_graph", ridge_env)
-
-    @jax.jit
-    def run(states):
-        final, transitions, poses = run_episodes(ridge_env, act, states, 300)
-        return episode_metrics(transitions, final), poses
-
-    return run
+    return planner_run(ridge_env, "ego_graph", 300)
 
 
 @pytest.fixture(scope="module")
