@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from envs.terrain import height_at
 
@@ -23,33 +24,40 @@ def beam_angles(n_beams: int):
 def circle_hits(origin, dirs, centres, radii, max_range):
     """Planar distance along each unit direction to the nearest circle (max_range if none).
 
-    Solves |o + t u - c| = r; an origin inside a circle reads 0 (touching).
+    Solves |o + t u - c| = r; an origin inside a circle reads 0 (touching). A Python loop over
+    the (static, small) obstacle count keeps a running minimum over beam vectors: XLA fuses it
+    into one pass, ~3x faster on CPU than a (beams x obstacles) array and a reduction.
     """
-    oc = centres[None, :, :] - origin[None, None, :]  # (1, K, 2)
-    b = jnp.sum(dirs[:, None, :] * oc, -1)  # (B, K)
-    c = jnp.sum(oc**2, -1) - radii[None, :] ** 2  # (1, K)
-    disc = b**2 - c
-    t = b - jnp.sqrt(jnp.maximum(disc, 0.0))
-    t = jnp.where(c <= 0, 0.0, t)
-    hit = (disc >= 0) & ((t >= 0) | (c <= 0))
-    return jnp.min(jnp.where(hit, t, max_range), axis=-1, initial=max_range)
+    ux, uy = dirs[:, 0], dirs[:, 1]
+    nearest = jnp.full(ux.shape, max_range, ux.dtype)
+    for k in range(centres.shape[0]):
+        ox, oy = centres[k, 0] - origin[0], centres[k, 1] - origin[1]
+        b = ux * ox + uy * oy  # distance along the beam to the point closest to the centre
+        c = ox * ox + oy * oy - radii[k] ** 2  # < 0: origin inside
+        disc = b * b - c
+        t = jnp.where(c <= 0, 0.0, b - jnp.sqrt(jnp.maximum(disc, 0.0)))
+        hit = (disc >= 0) & ((t >= 0) | (c <= 0))
+        nearest = jnp.minimum(nearest, jnp.where(hit, t, max_range))
+    return nearest
 
 
 def segment_hits(origin, dirs, starts, ends, max_range):
-    """Planar distance along each unit direction to the nearest segment (max_range if none)."""
-    e = ends - starts  # (K, 2)
-    w = starts[None, :, :] - origin[None, None, :]  # (1, K, 2)
-    u = dirs[:, None, :]  # (B, 1, 2)
+    """Planar distance along each unit direction to the nearest segment (max_range if none).
 
-    def cross(a, b):
-        return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-    denom = cross(u, e[None])  # (B, K)
-    safe = jnp.where(jnp.abs(denom) < 1e-9, 1e-9, denom)
-    t = cross(w, e[None]) / safe  # along the ray
-    s = cross(w, u) / safe  # along the segment, in [0, 1] on it
-    hit = (jnp.abs(denom) >= 1e-9) & (t >= 0) & (s >= 0) & (s <= 1)
-    return jnp.min(jnp.where(hit, t, max_range), axis=-1, initial=max_range)
+    Same running-minimum loop as `circle_hits`; t and s solve o + t u = a + s (b - a).
+    """
+    ux, uy = dirs[:, 0], dirs[:, 1]
+    nearest = jnp.full(ux.shape, max_range, ux.dtype)
+    for k in range(starts.shape[0]):
+        ex, ey = ends[k, 0] - starts[k, 0], ends[k, 1] - starts[k, 1]
+        wx, wy = starts[k, 0] - origin[0], starts[k, 1] - origin[1]
+        denom = ux * ey - uy * ex  # cross(u, e): 0 when the beam is parallel to the wall
+        inv = 1.0 / jnp.where(jnp.abs(denom) < 1e-9, 1e-9, denom)
+        t = (wx * ey - wy * ex) * inv  # along the ray
+        s = (wx * uy - wy * ux) * inv  # along the segment, in [0, 1] on it
+        hit = (jnp.abs(denom) >= 1e-9) & (t >= 0) & (s >= 0) & (s <= 1)
+        nearest = jnp.minimum(nearest, jnp.where(hit, t, max_range))
+    return nearest
 
 
 def nearest_height(heights, half_x, half_y, x, y):
@@ -72,21 +80,23 @@ def upsample_heights(heights, factor: int):
 
 
 def terrain_hits(origin3, dirs3, heights, half_x, half_y, max_range, samples, lookup=height_at):
-    """3-D distance along each beam to where it first goes below the terrain (max_range if none)."""
-    ts = jnp.arange(1, samples + 1) * (max_range / samples)  # (S,)
+    """3-D distance along each beam to where it first goes below the terrain (max_range if none).
+
+    Marches `samples` equally spaced points per beam and interpolates each zero crossing of
+    the clearance (height above ground) linearly between the two samples around it; the first
+    crossing is the nearest, so a min-reduction finds it. (A reduction is also what keeps XLA
+    from fusing the march into its consumer and redoing it for every beam it is repeated to.)
+    """
+    step = max_range / samples
+    ts = jnp.arange(1, samples + 1, dtype=dirs3.dtype) * step  # (S,)
     pts = origin3[None, None, :] + ts[None, :, None] * dirs3[:, None, :]  # (B, S, 3)
-    ground = lookup(heights, half_x, half_y, pts[..., 0], pts[..., 1])
-    clearance = pts[..., 2] - ground  # > 0 above ground
+    clearance = pts[..., 2] - lookup(heights, half_x, half_y, pts[..., 0], pts[..., 1])  # > 0 above ground
     origin_clear = origin3[2] - lookup(heights, half_x, half_y, origin3[0], origin3[1])
-    prev = jnp.concatenate([jnp.full(clearance[:, :1].shape, origin_clear), clearance[:, :-1]], axis=1)
+    prev = jnp.concatenate([jnp.broadcast_to(origin_clear, clearance[:, :1].shape), clearance[:, :-1]], axis=1)
     crossed = (clearance <= 0) & (prev > 0)
-    # Linear interpolation of the zero crossing between the two samples.
     frac = prev / jnp.maximum(prev - clearance, 1e-9)
-    t_prev = jnp.concatenate([jnp.zeros((1,)), ts[:-1]])
-    t_cross = t_prev[None, :] + frac * (max_range / samples)
-    first = jnp.argmax(crossed, axis=1)
-    any_hit = jnp.any(crossed, axis=1)
-    return jnp.where(any_hit, jnp.take_along_axis(t_cross, first[:, None], 1)[:, 0], max_range)
+    t_cross = (jnp.arange(samples, dtype=dirs3.dtype) + frac) * step
+    return jnp.min(jnp.where(crossed, t_cross, max_range), axis=1)
 
 
 def scan(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_range, samples,
@@ -98,9 +108,11 @@ def scan(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_ra
     repeated to its neighbours: hills are smooth at that angular step, trees and walls are
     always cast on every beam.
     """
-    ang = beam_angles(n_beams)
-    body_dirs = jnp.stack([jnp.cos(ang), jnp.sin(ang), jnp.zeros_like(ang)], -1)
-    dirs3 = body_dirs @ rotation.T  # world-frame beam directions
+    ang = np.arange(n_beams) * (2 * np.pi / n_beams)  # = beam_angles, as constants
+    # World-frame beam directions R @ (cos a, sin a, 0), written out: a batched (n, 3) x (3, 3)
+    # matmul under vmap costs more on CPU than the whole obstacle cast.
+    cos_a, sin_a = np.cos(ang).astype(np.float32)[:, None], np.sin(ang).astype(np.float32)[:, None]
+    dirs3 = cos_a * rotation[:, 0] + sin_a * rotation[:, 1]
     horiz = jnp.linalg.norm(dirs3[:, :2], axis=-1)
     dirs2 = dirs3[:, :2] / jnp.maximum(horiz, 1e-6)[:, None]
     xy = position[:2]

@@ -71,6 +71,14 @@ class CPhysics:
         self._lock = threading.Lock()
         self._pool = None
 
+    def set_threads(self, nthread: int):
+        """Threads of the rollout pool. Results do not depend on it (each env is stepped by
+        one thread); fewer threads per env help when several training programs run at once."""
+        if not isinstance(nthread, int) or isinstance(nthread, bool) or nthread < 1:
+            raise ValueError(f"nthread must be a positive integer, got {nthread!r}")
+        with self._lock:
+            self.nthread, self._pool = nthread, None
+
     def _rollout(self, state, control):
         # One persistent thread pool per backend; the lock guards it if XLA calls concurrently.
         with self._lock:

@@ -61,35 +61,86 @@ def run_spec(method, scenario, sigma, quick):
                    num_updates=s["num_updates"], chunk_updates=s["chunk_updates"])
 
 
-def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS):
-    """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}."""
-    from experiments.sweep import run_sweep
+# Relative cost of a run (measured on 2 cores): the lidar makes obstacles the slowest scenario,
+# PPO/TRPO updates cost more than Reinforce's. Longest first keeps the worker threads busy.
+_SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
+_METHOD_COST = {"trpo": 1.3, "trpo_cauchy": 1.3, "ppo": 1.3, "ppo_cauchy": 1.3, "htron": 1.0, "reinforce": 1.0}
+
+
+def default_jobs():
+    """Sweeps run at once: 2 on 2 cores (measured 1.3x faster than one at a time: one
+    program's physics overlaps the other's XLA work), at most 4."""
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jobs=None):
+    """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
+
+    Each sweep is one jitted program (seeds vmapped); `jobs` of them run at once in threads,
+    each C physics pool then gets cpu_count // jobs threads. Results do not depend on `jobs`.
+    """
+    import threading
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 
     from tqdm import tqdm
 
+    from experiments.sweep import run_sweep
+
     s = settings(quick)
     n_seeds = len(s["seeds"])
-    bar = tqdm(total=len(methods) * len(scenarios) * s["num_updates"] * n_seeds, unit="ep",
+    jobs = jobs or default_jobs()
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    physics_threads = max(1, (os.cpu_count() or 1) // jobs)
+    runs = [(m, sc) for sc in scenarios for m in methods]
+    order = sorted(runs, key=lambda r: -_SCENARIO_COST.get(r[1], 1.0) * _METHOD_COST.get(r[0], 1.0))
+    bar = tqdm(total=len(runs) * s["num_updates"] * n_seeds, unit="ep",
                dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
-    results = {}
+    lock, stop, running, rates = threading.Lock(), threading.Event(), [], {}
+
+    def one(run):
+        method, scenario = run
+        spec = run_spec(method, scenario, sigma_for(method, figure), quick)
+        seen = {"done": 0}
+        name = f"{scenario}/{method}"
+
+        def cb(done, total, steps_per_s):
+            with lock:
+                bar.update((done - seen["done"]) * n_seeds)
+                seen["done"] = done
+                rates[name] = steps_per_s
+                bar.set_postfix(steps_s=f"{sum(rates[r] for r in running if r in rates):,.0f}")
+
+        with lock:
+            running.append(name)
+            bar.set_description(" + ".join(running))
+        try:
+            result = run_sweep(spec, checkpoint_dir(), progress=cb, physics_threads=physics_threads,
+                               should_stop=stop.is_set)
+        finally:
+            with lock:
+                running.remove(name)
+                rates.pop(name, None)
+                bar.set_description(" + ".join(running))
+        with lock:
+            bar.update((spec.num_updates - seen["done"]) * n_seeds)  # runs restored from a checkpoint
+        return result
+
+    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="sweep")
+    futures = {pool.submit(one, run): run for run in order}
     try:
-        for scenario in scenarios:
-            for method in methods:
-                spec = run_spec(method, scenario, sigma_for(method, figure), quick)
-                bar.set_description(f"{scenario}/{method}")
-                seen = {"done": 0}
-
-                def cb(done, total, steps_per_s, seen=seen):
-                    bar.update((done - seen["done"]) * n_seeds)
-                    seen["done"] = done
-                    bar.set_postfix(steps_s=f"{steps_per_s:,.0f}")
-
-                result = run_sweep(spec, checkpoint_dir(), progress=cb)
-                bar.update((spec.num_updates - seen["done"]) * n_seeds)  # runs restored from a checkpoint
-                results[(method, scenario)] = result
+        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+        for f in done:
+            f.result()  # re-raise the first failure
+        return {run: next(f for f, r in futures.items() if r == run).result() for run in runs}
+    except BaseException:
+        stop.set()  # running sweeps stop after their current chunk (it is checkpointed)
+        for f in futures:
+            f.cancel()
+        raise
     finally:
+        pool.shutdown(wait=True)
         bar.close()
-    return results
 
 
 # ---- statistics ---------------------------------------------------------------------------
@@ -190,11 +241,11 @@ def write_rows_csv(rows, path):
     atomic_write_text(path, buf.getvalue())
 
 
-def figure_curves(figure, quick):
+def figure_curves(figure, quick, jobs=None):
     from experiments.provenance import atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
-    results = train_all(figure, quick)
+    results = train_all(figure, quick, jobs=jobs)
     folder = out_dir(figure, quick)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
@@ -203,7 +254,7 @@ def figure_curves(figure, quick):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "methods": METHODS, "scenarios": SCENARIOS,
+        config={"figure": figure, "quick": quick, "jobs": jobs or default_jobs(), "methods": METHODS, "scenarios": SCENARIOS,
                 "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
                 "episodes_per_update": 1, "episode_length": 300, "env_overrides": dict(spec.env_overrides),
                 "run_keys": {f"{m}/{sc}": r.spec.key() for (m, sc), r in results.items()}},
@@ -279,11 +330,11 @@ def evaluate_planners(scenario, n_episodes):
     return out
 
 
-def table1(quick):
+def table1(quick, jobs=None):
     from experiments.provenance import atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
-    results = train_all("fig2", quick)
+    results = train_all("fig2", quick, jobs=jobs)
     s = settings(quick)
     rows = []
     for scenario in SCENARIOS:
@@ -381,7 +432,7 @@ def trajectory(env, act_from_state, rng, steps):
     return state, xy, ended
 
 
-def fig4(quick):
+def fig4(quick, jobs=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -391,7 +442,7 @@ def fig4(quick):
     from experiments.sweep import build
 
     t0 = time.time()
-    results = train_all("fig2", quick)
+    results = train_all("fig2", quick, jobs=jobs)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     rng = jax.random.PRNGKey(30_000)
     for ax, scenario in zip(axes, SCENARIOS):
@@ -450,15 +501,20 @@ def main(argv=None):
     parser.add_argument("target", choices=["fig1", "fig2", "fig3", "table1", "fig4"])
     parser.add_argument("--quick", action="store_true",
                         help="2 seeds x 15 episodes per run (about 2 minutes for fig2): a first look, not the paper's setup")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help=f"training sweeps run at once (default {default_jobs()} here: min(4, CPU count)); "
+                             "results do not depend on it")
     args = parser.parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.target in ("fig2", "fig3"):
-        figure_curves(args.target, args.quick)
+        figure_curves(args.target, args.quick, args.jobs)
     elif args.target == "table1":
-        table1(args.quick)
+        table1(args.quick, args.jobs)
     elif args.target == "fig1":
         fig1(args.quick)
     else:
-        fig4(args.quick)
+        fig4(args.quick, args.jobs)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import hashlib
 import json
 import os
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 import jax
 import jax.numpy as jnp
@@ -104,15 +104,26 @@ class SweepResult:
     resumed_from: int  # updates restored from a checkpoint (0: fresh)
 
 
+class SweepStopped(KeyboardInterrupt):
+    """Raised between chunks when asked to stop; the last checkpoint is complete."""
+
+
 def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None,
-              stop_after_chunks: Optional[int] = None) -> SweepResult:
+              stop_after_chunks: Optional[int] = None, physics_threads: Optional[int] = None,
+              should_stop: Optional[Callable[[], bool]] = None) -> SweepResult:
     """Train every (seed, sigma) of `spec`; resume from `checkpoint_dir` when possible.
 
     `progress(done_updates, total_updates, env_steps_per_s)` is called after every chunk.
-    `stop_after_chunks` exists for tests (a clean stand-in for being killed).
+    `physics_threads` sets the C backend's rollout threads (results do not depend on it).
+    `should_stop()` is polled after every chunk (how a sweep running in a worker thread is
+    interrupted); `stop_after_chunks` exists for tests (a clean stand-in for being killed).
+    Runs of different specs share no state, so several may run at once in threads: each is
+    its own compiled program and gives the numbers it gives alone.
     """
     spec.validate()
     env, config, trainer = build(spec)
+    if physics_threads is not None and hasattr(env.physics, "set_threads"):
+        env.physics.set_threads(physics_threads)
     pairs = [(s, g) for s in spec.seeds for g in spec.sigmas]
     n = len(pairs)
     rngs = jnp.stack([jax.random.PRNGKey(s) for s, _ in pairs])
@@ -157,7 +168,9 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
             progress(done, spec.num_updates, num * steps_per_update / max(time.time() - t0, 1e-9))
         n_chunks += 1
         if stop_after_chunks is not None and n_chunks >= stop_after_chunks and done < spec.num_updates:
-            raise KeyboardInterrupt(f"stopped after {n_chunks} chunks (test hook)")
+            raise SweepStopped(f"stopped after {n_chunks} chunks (test hook)")
+        if should_stop is not None and done < spec.num_updates and should_stop():
+            raise SweepStopped(f"{spec.method}/{spec.scenario}: stopped after {done} updates (checkpointed)")
 
     merged = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
     shape = (len(spec.seeds), len(spec.sigmas))
