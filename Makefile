@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all bench bench-env bench-train reproduce-fig1 reproduce-fig2 reproduce-fig3 \
+.PHONY: venv test test-all bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
         reproduce-fig4 reproduce-table1 reproduce-all clean
 
 venv: $(STAMP)
@@ -21,13 +21,17 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(VPY) -m pytest -q tests
 
-bench: bench-env bench-train
+bench: bench-env bench-train bench-reproduce
 
 bench-env: $(STAMP)
 	timeout 1500 $(VPY) -m experiments.bench_env
 
 bench-train: $(STAMP)
 	timeout 1500 $(VPY) -m experiments.bench_train
+
+# Collects the wall times that reproduce-fig2/-fig3 (QUICK=1 too) wrote in their manifests.
+bench-reproduce: $(STAMP)
+	$(VPY) -m experiments.bench_reproduce
 
 reproduce-fig2: $(STAMP)
 	$(VPY) -m experiments.reproduce fig2 $(if $(QUICK),--quick,)

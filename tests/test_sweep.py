@@ -122,3 +122,37 @@ def test_run_spec_validation_and_key():
         RunSpec("htron", "goal", num_updates=0).validate()
     a, b = RunSpec("htron", "goal"), RunSpec("htron", "goal", seeds=(0, 1))
     assert a.key() != b.key() and a.key() == RunSpec("htron", "goal").key()
+
+
+def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_path, uninterrupted):
+    """reproduce --jobs N runs sweeps concurrently: each must still match its solo run exactly."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from experiments.sweep import RunSpec, run_sweep
+
+    tiny = (("backend", "c"), ("episode_length", 20))
+    same_as_fixture = RunSpec("htron", "goal", seeds=(0, 1), sigmas=(0.25,), num_updates=30, chunk_updates=1,
+                              env_overrides=tiny)
+    other = RunSpec("reinforce", "goal", seeds=(0, 1), sigmas=(0.5,), num_updates=30, chunk_updates=3,
+                    env_overrides=tiny)
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(lambda spec: run_sweep(spec, physics_threads=1), [same_as_fixture, other])
+    assert a.metrics.keys() == uninterrupted.keys()
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], uninterrupted[k], err_msg=k)
+    assert b.metrics["return"].shape == (2, 1, 30, 1)
+
+
+def test_should_stop_ends_a_sweep_after_a_checkpointed_chunk(tmp_path):
+    from flax import serialization
+
+    from experiments.sweep import RunSpec, SweepStopped, run_sweep
+
+    spec = RunSpec("htron", "goal", seeds=(0,), num_updates=4, chunk_updates=2,
+                   env_overrides=(("backend", "c"), ("episode_length", 20)))
+    with pytest.raises(SweepStopped, match="stopped after 2 updates"):
+        run_sweep(spec, checkpoint_dir=str(tmp_path), should_stop=lambda: True)
+    (ckpt,) = tmp_path.glob("*.msgpack")
+    assert int(serialization.msgpack_restore(ckpt.read_bytes())["done"]) == 2
+    with pytest.raises(ValueError, match="nthread must be a positive integer, got 0"):
+        run_sweep(spec, physics_threads=0)

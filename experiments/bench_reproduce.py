@@ -1,0 +1,89 @@
+"""Collect the wall times of the reproduction runs into results/bench/reproduce.json.
+
+    python -m experiments.bench_reproduce        (part of `make bench`)
+
+It does not re-run anything: each `make reproduce-*` records its wall time in its own
+manifest (results/<target>/manifest.json, results/quick/<target>/ for QUICK=1); this gathers
+them beside the speed targets of issue 3 (full Fig. 2 <= 20 min, goal 10; QUICK=1 ~2 min),
+with each run's git commit, date, device and whether it started from scratch. A run that
+resumed from checkpoints is listed but not compared with the targets: its time is partial.
+Targets whose manifest is absent here (e.g. results/quick/ is not committed) keep the entry
+of the previous collection.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from experiments.provenance import atomic_write_json, manifest
+
+TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
+    "fig2": ("results/fig2/manifest.json", 1200, 600),
+    "fig3": ("results/fig3/manifest.json", None, None),
+    "quick/fig2": ("results/quick/fig2/manifest.json", None, 120),
+}
+OUT = "results/bench/reproduce.json"
+
+
+def scenario_seconds(m):
+    """Training seconds per scenario (sums over methods; runs overlap when jobs > 1)."""
+    out = {}
+    for run, seconds in m.get("train_wall_time_s", {}).items():
+        scenario = run.split("/")[1]
+        out[scenario] = round(out.get(scenario, 0.0) + seconds, 1)
+    return out
+
+
+def entry(m, allowed, aimed):
+    resumed = {k: v for k, v in m.get("resumed_updates", {}).items() if v}
+    e = {
+        "wall_time_s": m["wall_time_s"],
+        "wall_time_min": round(m["wall_time_s"] / 60, 1),
+        "from_scratch": not resumed,
+        "command": m["command"],
+        "git_commit": m["git_commit"],
+        "date_utc": m["date_utc"],
+        "device": m["device"],
+        "jobs": m["config"].get("jobs", 1),
+        "seeds": m["seeds"],
+        "num_updates": m["config"].get("num_updates"),
+        "train_seconds_per_scenario (summed over methods)": scenario_seconds(m),
+    }
+    if resumed:
+        e["resumed_updates"] = resumed
+    if e["from_scratch"]:
+        if allowed is not None:
+            e[f"meets_limit_{allowed}s"] = m["wall_time_s"] <= allowed
+        if aimed is not None:
+            e[f"meets_goal_{aimed}s"] = m["wall_time_s"] <= aimed
+    return e
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default=OUT, help=f"where to write (default {OUT})")
+    args = parser.parse_args(argv)
+    previous = {}
+    if os.path.exists(args.out):
+        with open(args.out) as f:
+            previous = json.load(f).get("runs", {})
+    runs = {}
+    for name, (path, allowed, aimed) in TARGETS.items():
+        if os.path.exists(path):
+            with open(path) as f:
+                runs[name] = entry(json.load(f), allowed, aimed)
+        elif name in previous:
+            runs[name] = {**previous[name], "note": f"{path} absent at this collection; entry kept from the previous one"}
+    report = manifest(config={"collects": {k: v[0] for k, v in TARGETS.items()}}, seeds=[], wall_time_s=0.0)
+    report["runs"] = runs
+    atomic_write_json(args.out, report)
+    for name, e in runs.items():
+        print(f"{name}: {e['wall_time_s']:.0f} s ({e['wall_time_min']} min), from scratch: {e['from_scratch']}, "
+              f"commit {e['git_commit'][:10]}")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
