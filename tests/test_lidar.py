@@ -69,3 +69,37 @@ def test_min_obstacle_distance():
             "wall_a": jnp.array([[-2.0, -1.0]]), "wall_b": jnp.array([[2.0, -1.0]])}
     assert abs(float(lidar.min_obstacle_distance(jnp.zeros(2), obst)) - 1.0) < 1e-6
     assert abs(float(lidar.min_obstacle_distance(jnp.array([3.0, 0.0]), obst)) - np.hypot(1, 1)) < 1e-6
+
+
+def test_random_clutter_matches_a_brute_force_march():
+    """Many trees and walls at once (the running-minimum casts) against an independent check:
+    marching each beam in 2 mm steps and stopping inside a circle or on crossing a wall."""
+    rng = np.random.default_rng(3)
+    trees = rng.uniform(-8, 8, (12, 2))
+    radii = rng.uniform(0.15, 0.6, 12)
+    a = rng.uniform(-8, 8, (5, 2))
+    b = a + rng.uniform(-4, 4, (5, 2))
+    origin = np.array([0.3, -0.2])
+    keep = np.linalg.norm(trees - origin, axis=1) > radii + 0.2  # sensor outside every tree
+    trees, radii = trees[keep], radii[keep]
+    obst = {"tree_xy": jnp.asarray(trees), "tree_r": jnp.asarray(radii), "wall_a": jnp.asarray(a),
+            "wall_b": jnp.asarray(b)}
+    n = 90
+    r = cast(obst, pos=(*origin, 0.5), n=n)
+
+    def side(p, q, x):  # sign of the cross product (q - p) x (x - p); any argument may be (N, 2)
+        d, e = q - p, x - p
+        return np.sign(d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0])
+
+    t = np.arange(1, 5001) * 0.002  # 10 m in 2 mm steps
+    for i, ang in enumerate(np.arange(n) * 2 * np.pi / n):
+        pts = origin + t[:, None] * np.array([np.cos(ang), np.sin(ang)])
+        inside = np.any(np.linalg.norm(pts[:, None] - trees[None], axis=-1) <= radii, axis=1)
+        prev = np.vstack([origin, pts[:-1]])
+        crossed = np.zeros(len(t), bool)
+        for p, q in zip(a, b):  # segment p-q crosses the step prev->pts
+            crossed |= (side(p, q, prev) != side(p, q, pts)) & (
+                side(prev, pts, p) * side(prev, pts, q) <= 0)
+        hit = inside | crossed
+        expected = t[np.argmax(hit)] if hit.any() else 10.0
+        assert abs(r[i] - expected) <= 0.004, (i, r[i], expected)
