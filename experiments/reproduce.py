@@ -500,7 +500,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("target", choices=["fig1", "fig2", "fig3", "table1", "fig4"])
     parser.add_argument("--quick", action="store_true",
-                        help="2 seeds x 15 episodes per run (about 2 minutes for fig2): a first look, not the paper's setup")
+                        help="2 seeds x 15 episodes per run (fig2: 154 s measured on 2 cores): a first look, not the paper's setup")
     parser.add_argument("--jobs", type=int, default=None,
                         help=f"training sweeps run at once (default {default_jobs()} here: min(4, CPU count)); "
                              "results do not depend on it")
