@@ -17,8 +17,9 @@ from envs.terrain import height_at
 
 
 def beam_angles(n_beams: int):
-    """Beam bearings in the robot frame, counter-clockwise from straight ahead."""
-    return jnp.arange(n_beams) * (2 * jnp.pi / n_beams)
+    """Beam bearings in the robot frame, counter-clockwise from straight ahead (numpy: they are
+    compile-time constants of the scan)."""
+    return np.arange(n_beams) * (2 * np.pi / n_beams)
 
 
 def circle_hits(origin, dirs, centres, radii, max_range):
@@ -108,7 +109,7 @@ def scan(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_ra
     repeated to its neighbours: hills are smooth at that angular step, trees and walls are
     always cast on every beam.
     """
-    ang = np.arange(n_beams) * (2 * np.pi / n_beams)  # = beam_angles, as constants
+    ang = beam_angles(n_beams)
     # World-frame beam directions R @ (cos a, sin a, 0), written out: a batched (n, 3) x (3, 3)
     # matmul under vmap costs more on CPU than the whole obstacle cast.
     cos_a, sin_a = np.cos(ang).astype(np.float32)[:, None], np.sin(ang).astype(np.float32)[:, None]

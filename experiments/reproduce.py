@@ -68,8 +68,8 @@ _METHOD_COST = {"trpo": 1.3, "trpo_cauchy": 1.3, "ppo": 1.3, "ppo_cauchy": 1.3, 
 
 
 def default_jobs():
-    """Sweeps run at once: 2 on 2 cores (measured 1.3x faster than one at a time: one
-    program's physics overlaps the other's XLA work), at most 4."""
+    """Sweeps run at once: 2 on 2 cores (measured 1.1-1.45x faster than one at a time: one
+    program's physics overlaps the other's XLA work and compiles), at most 4."""
     return max(1, min(4, os.cpu_count() or 1))
 
 
@@ -127,15 +127,15 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
         return result
 
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="sweep")
-    futures = {pool.submit(one, run): run for run in order}
+    futures = {run: pool.submit(one, run) for run in order}
     try:
-        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+        done, _ = wait(futures.values(), return_when=FIRST_EXCEPTION)
         for f in done:
             f.result()  # re-raise the first failure
-        return {run: next(f for f, r in futures.items() if r == run).result() for run in runs}
+        return {run: futures[run].result() for run in runs}
     except BaseException:
         stop.set()  # running sweeps stop after their current chunk (it is checkpointed)
-        for f in futures:
+        for f in futures.values():
             f.cancel()
         raise
     finally:
@@ -245,6 +245,7 @@ def figure_curves(figure, quick, jobs=None):
     from experiments.provenance import atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
+    jobs = jobs or default_jobs()
     results = train_all(figure, quick, jobs=jobs)
     folder = out_dir(figure, quick)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
@@ -254,7 +255,7 @@ def figure_curves(figure, quick, jobs=None):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "jobs": jobs or default_jobs(), "methods": METHODS, "scenarios": SCENARIOS,
+        config={"figure": figure, "quick": quick, "jobs": jobs, "methods": METHODS, "scenarios": SCENARIOS,
                 "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
                 "episodes_per_update": 1, "episode_length": 300, "env_overrides": dict(spec.env_overrides),
                 "run_keys": {f"{m}/{sc}": r.spec.key() for (m, sc), r in results.items()}},
