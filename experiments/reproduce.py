@@ -68,8 +68,8 @@ _METHOD_COST = {"trpo": 1.3, "trpo_cauchy": 1.3, "ppo": 1.3, "ppo_cauchy": 1.3, 
 
 
 def default_jobs():
-    """Sweeps run at once: 2 on 2 cores (measured 1.1-1.45x faster than one at a time: one
-    program's physics overlaps the other's XLA work and compiles), at most 4."""
+    """Sweeps run at once: 2 on 2 cores (faster than one at a time there: one program's
+    physics overlaps the other's XLA work and compiles), at most 4."""
     return max(1, min(4, os.cpu_count() or 1))
 
 
