@@ -54,7 +54,7 @@ def sigma_for(method: str, figure: str) -> float:
 
 
 def run_spec(method, scenario, sigma, quick):
-    from experiments.sweep import RunSpec
+    from experiments.runner import RunSpec
 
     s = settings(quick)
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
@@ -84,7 +84,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
 
     from tqdm import tqdm
 
-    from experiments.sweep import run_sweep
+    from experiments.runner import run_sweep
 
     s = settings(quick)
     n_seeds = len(s["seeds"])
@@ -278,7 +278,7 @@ def print_table(rows):
 # ---- table 1 ------------------------------------------------------------------------------
 def evaluate_learned(result, num_episodes_per_seed, sample: bool):
     """Episode metrics [seeds * episodes] of the trained policies of one sweep."""
-    from experiments.sweep import build
+    from experiments.runner import build
     from htron_jax.distributions import get_distribution
     from htron_jax.rollout import collect_episodes, episode_metrics, make_policy_fn
 
@@ -440,7 +440,7 @@ def fig4(quick, jobs=None):
     import matplotlib.pyplot as plt
 
     from experiments.provenance import atomic_savefig, atomic_write_json, manifest
-    from experiments.sweep import build
+    from experiments.runner import build
 
     t0 = time.time()
     results = train_all("fig2", quick, jobs=jobs)
