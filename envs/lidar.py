@@ -102,7 +102,24 @@ def terrain_hits(origin3, dirs3, heights, half_x, half_y, max_range, samples, lo
 
 def scan(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_range, samples,
          terrain_stride=1, lookup=height_at):
-    """Ranges (n_beams,) in metres from a sensor at `position` (3,) with body rotation (3, 3).
+    """Ranges (n_beams,) in metres from a sensor at `position` (3,) with body rotation (3, 3):
+    the nearer of the obstacle and ground returns of `scan_components`, clipped to max_range."""
+    obstacle_range, ground_range = scan_components(position, rotation, obstacles, heights, half_x, half_y,
+                                                   n_beams, max_range, samples, terrain_stride, lookup)
+    return combine(obstacle_range, ground_range, max_range)
+
+
+def combine(obstacle_range, ground_range, max_range):
+    """What the lidar reports: the first return along each beam."""
+    return jnp.clip(jnp.minimum(obstacle_range, ground_range), 0.0, max_range)
+
+
+def scan_components(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_range, samples,
+                    terrain_stride=1, lookup=height_at):
+    """(obstacle ranges, ground ranges), each (n_beams,), before they are combined.
+
+    Kept apart because only trees and walls are obstacles (Eq. 4): a beam of a robot tilted
+    on a slope that hits the ground is a range reading, not a collision.
 
     `obstacles` holds `tree_xy (K, 2)`, `tree_r (K,)`, `wall_a (W, 2)`, `wall_b (W, 2)`.
     The terrain march (the expensive part) runs on every `terrain_stride`-th beam and is
@@ -127,7 +144,7 @@ def scan(position, rotation, obstacles, heights, half_x, half_y, n_beams, max_ra
         raise ValueError(f"n_beams ({n_beams}) must be a multiple of terrain_stride ({terrain_stride})")
     coarse = terrain_hits(position, dirs3[::terrain_stride], heights, half_x, half_y, max_range, samples, lookup)
     ground_range = jnp.repeat(coarse, terrain_stride)
-    return jnp.clip(jnp.minimum(obstacle_range, ground_range), 0.0, max_range)
+    return obstacle_range, ground_range
 
 
 def min_obstacle_distance(position_xy, obstacles):

@@ -10,11 +10,17 @@ Interpretation choices (the paper leaves them open), all configurable in `NavCon
   fraction of d0 (0.05 * 20 m = 1 m). The paper's `N(d_goal/2, ...)` literally compares d_goal to
   itself; the halfway point is what its text describes.
 - alpha_goal is signed (left/right) unless `signed_alpha=False` (paper: [0, pi]).
-- Eq. (4) r_obs = -100 when min(D_obs) <= d_collision, and the episode ends (a collision).
+- Eq. (4) r_obs = -100 when min(D_obs) <= d_collision over the tree and wall returns, and the
+  episode ends (a collision). Ground returns stay in the observed scan but never count: a robot
+  tilted on a slope sees the ground, which is not an obstacle.
 - Eq. (5) r_stable = stable_penalty (< 0) each step with |roll| >= pi/4 or |pitch| >= pi/4: the
   paper calls it a penalty but writes an indicator; we make the sign explicit.
 - Episodes run `episode_length` steps unless the robot collides, flips (body tilt >= flip_angle)
   or leaves the map; `end_at_goal=True` also ends them at the goal.
+- Metrics are per-step values whose sum over an episode is the episode's number (Brax's
+  wrappers sum metrics); `HtronNavEnv.metric_names` lists them. Per-episode counters live in
+  `info` and are set back to their reset values on `done`, so the env stays correct under
+  Brax's `AutoResetWrapper`.
 - Actions: NaN -> 0, then clipped to [-1, 1] (any Cauchy sample is safe); a physics step that
   would produce NaN/inf keeps the previous state and ends the episode (`metrics['physics_error']`).
 """
@@ -76,7 +82,7 @@ def gaussian_bump(x, sigma):
     return jnp.exp(-0.5 * (x / sigma) ** 2)
 
 
-def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_scan, roll, pitch):
+def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_obstacle, roll, pitch):
     """Named reward terms of Eqs. (3)-(5) for one step (only the scenario's terms)."""
     terms = {
         # Eq. (3): r_heading = 1{|alpha_goal| <= pi/4}
@@ -86,8 +92,8 @@ def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_scan, roll, pitch):
         + cfg.beta_goal * gaussian_bump(d_goal / d0, cfg.sigma_goal),
     }
     if cfg.scenario == "obstacles":
-        # Eq. (4): r_obs = -100 if min(D_obs) <= d_collision
-        terms["obs"] = jnp.where(min_scan <= cfg.d_collision, cfg.collision_penalty, 0.0)
+        # Eq. (4): r_obs = -100 if min(D_obs) <= d_collision (tree and wall returns)
+        terms["obs"] = jnp.where(min_obstacle <= cfg.d_collision, cfg.collision_penalty, 0.0)
     if cfg.scenario == "terrain":
         # Eq. (5): r_stable, paid as a penalty
         unstable = (jnp.abs(roll) >= cfg.tilt_limit) | (jnp.abs(pitch) >= cfg.tilt_limit)
@@ -165,25 +171,36 @@ class HtronNavEnv(Env):
         d0 = jnp.linalg.norm(goal - start)
         info = {
             "rng": rng,
-            "step": jnp.zeros((), jnp.int32),
             "goal": goal,
             "d0": d0,
-            "prev_action": jnp.zeros(2),
             "obstacles": obstacles,
-            "elevation_sq": jnp.zeros(()),
             "truncation": jnp.zeros(()),
+            **self._fresh_episode_info(d0),
         }
         if cfg.randomize_terrain:
             info["heights"] = heights
         zero = jnp.zeros((), jnp.float32)
-        metrics = {f"reward/{k}": zero for k in self._reward_names()}
-        metrics.update(
-            success=zero, reached_goal=zero, steps_to_goal=jnp.asarray(float(cfg.episode_length)),
-            elevation_cost=zero, collisions=zero, flips=zero, physics_error=zero, distance_to_goal=d0,
-        )
+        metrics = {name: zero for name in self.metric_names()}
         obs, sense = self._observe(pstate, info)
         info["scan"] = sense["scan"]
         return State(strong_float32(pstate), obs, zero, zero, strong_float32(metrics), strong_float32(info))
+
+    @staticmethod
+    def _fresh_episode_info(d0):
+        """Per-episode counters and flags in `info`, as at a reset. `step` sets them back to
+        these on `done`, as MuJoCo Playground envs do, because Brax's AutoResetWrapper only
+        swaps `pipeline_state` and `obs` and keeps the rest of `info`."""
+        zero = jnp.zeros(())
+        return {
+            "step": jnp.zeros((), jnp.int32),
+            "prev_action": jnp.zeros(2),
+            "prev_d_goal": d0,
+            "elevation_sq": zero,  # running sum of dz^2 this episode
+            "reached_goal": zero,
+            "reached_halfway": zero,
+            "counted_success": zero,  # success +1 paid this episode, not yet voided
+            "failed": zero,  # a collision or a flip happened this episode
+        }
 
     def step(self, state: State, action: jax.Array) -> State:
         cfg = self.config
@@ -197,46 +214,85 @@ class HtronNavEnv(Env):
         new_p = self.physics.step(state.pipeline_state, ctrl, hfield_data)
         finite = jnp.all(jnp.isfinite(new_p.qpos)) & jnp.all(jnp.isfinite(new_p.qvel))
         pstate = jax.tree.map(lambda n, o: jnp.where(finite, n, o), new_p, state.pipeline_state)
-        info["prev_action"] = action
         info["step"] = state.info["step"] + 1
+        info["prev_action"] = action  # the observation shows the command just applied
         obs, sense = self._observe(pstate, info)
         info["scan"] = sense["scan"]
 
-        terms = reward_terms(cfg, sense["d_goal"], info["d0"], sense["alpha"], sense["min_scan"],
+        terms = reward_terms(cfg, sense["d_goal"], info["d0"], sense["alpha"], sense["min_obstacle"],
                              sense["roll"], sense["pitch"])
         reward = sum(terms.values())
 
-        dz = pstate.qpos[2] - state.pipeline_state.qpos[2]
-        info["elevation_sq"] = state.info["elevation_sq"] + dz**2
-        m = state.metrics
-        collided = (sense["min_scan"] <= cfg.d_collision) if cfg.scenario == "obstacles" else jnp.array(False)
+        ep = {k: state.info[k] for k in self._fresh_episode_info(info["d0"])}
+        collided = (sense["min_obstacle"] <= cfg.d_collision) if cfg.scenario == "obstacles" else jnp.array(False)
         flipped = sense["tilt"] >= cfg.flip_angle
         half = self.hfield.half_x - 2.0
         off_map = (jnp.abs(pstate.qpos[0]) > half) | (jnp.abs(pstate.qpos[1]) > half)
         at_goal = sense["d_goal"] <= cfg.goal_radius
-        first_reach = at_goal & (m["reached_goal"] == 0)
-        collisions = m["collisions"] + collided
-        flips = jnp.maximum(m["flips"], flipped.astype(jnp.float32))
-        reached = jnp.maximum(m["reached_goal"], at_goal.astype(jnp.float32))
+        first_reach = at_goal & (ep["reached_goal"] == 0)
+        first_halfway = (sense["d_goal"] <= info["d0"] / 2) & (ep["reached_halfway"] == 0)
+        failing = (collided | flipped) & (ep["failed"] == 0)
+        success_gain = first_reach & (ep["failed"] == 0) & ~failing
+        success_loss = failing & (ep["counted_success"] > 0)
+        dz = pstate.qpos[2] - state.pipeline_state.qpos[2]
+        elevation_sq = ep["elevation_sq"] + dz**2
         truncated = info["step"] >= cfg.episode_length
-        done = collided | flipped | off_map | ~finite | truncated
+        terminal = collided | flipped | off_map | ~finite
+        done = terminal | truncated
         if cfg.end_at_goal:
             done = done | at_goal
-        info["truncation"] = (truncated & ~(collided | flipped | off_map | ~finite)).astype(jnp.float32)
-        metrics = {f"reward/{k}": v for k, v in terms.items()}
+        info["truncation"] = (truncated & ~terminal).astype(jnp.float32)
+
+        # Per-step events and increments: summed over an episode (as Brax's wrappers and our
+        # rollout do) each gives the episode's value; see `metric_names`.
+        metrics = dict(state.metrics)  # keep keys that wrappers added (e.g. EvalWrapper's 'reward')
+        metrics.update({f"reward/{k}": v for k, v in terms.items()})
         metrics.update(
-            reached_goal=reached,
-            success=reached * (collisions == 0) * (flips == 0),
-            steps_to_goal=jnp.where(first_reach, info["step"].astype(jnp.float32), m["steps_to_goal"]),
-            elevation_cost=jnp.sqrt(info["elevation_sq"]),
-            collisions=collisions,
-            flips=flips,
-            physics_error=jnp.maximum(m["physics_error"], (~finite).astype(jnp.float32)),
-            distance_to_goal=sense["d_goal"],
+            reached_goal=first_reach.astype(jnp.float32),
+            reached_halfway=first_halfway.astype(jnp.float32),
+            success=success_gain.astype(jnp.float32) - success_loss.astype(jnp.float32),
+            steps_to_goal=jnp.where(first_reach, info["step"].astype(jnp.float32), 0.0),
+            elevation_cost=jnp.sqrt(elevation_sq) - jnp.sqrt(ep["elevation_sq"]),
+            collisions=collided.astype(jnp.float32),
+            flips=flipped.astype(jnp.float32),
+            physics_error=(~finite).astype(jnp.float32),
+            goal_progress=ep["prev_d_goal"] - sense["d_goal"],
         )
+        ep_next = {
+            "step": info["step"],
+            "prev_action": action,
+            "prev_d_goal": sense["d_goal"],
+            "elevation_sq": elevation_sq,
+            "reached_goal": jnp.maximum(ep["reached_goal"], at_goal.astype(jnp.float32)),
+            "reached_halfway": jnp.maximum(ep["reached_halfway"], first_halfway.astype(jnp.float32)),
+            "counted_success": jnp.where(success_loss, 0.0, jnp.maximum(ep["counted_success"], success_gain * 1.0)),
+            "failed": jnp.maximum(ep["failed"], (collided | flipped).astype(jnp.float32)),
+        }
+        fresh = self._fresh_episode_info(info["d0"])
+        info.update(jax.tree.map(lambda f, n: jnp.where(done, f, n), fresh, ep_next))
         return state.replace(pipeline_state=strong_float32(pstate), obs=obs, reward=strong_float32(reward),
                              done=done.astype(jnp.float32), metrics=strong_float32(metrics),
                              info=strong_float32(info))
+
+    def metric_names(self):
+        """Keys of `state.metrics`. Each is a per-step value whose SUM over an episode is the
+        episode's number, so Brax's wrappers (which sum metrics) report the right thing:
+
+        reward/<term>     the scenario's reward terms (Eqs. 3-5)
+        reached_goal      1 on the step the robot first comes within goal_radius
+        reached_halfway   1 on the step d_goal first drops to d0 / 2 (the halfway bump of Eq. 3)
+        success           +1 on first reaching the goal with no collision or flip so far, -1 on a
+                          later collision or flip that voids it: sums to 1 for a success, else 0
+        steps_to_goal     the step count on the first-reach step: sums to the steps to the goal
+                          (0 if never reached)
+        elevation_cost    increments of sqrt(sum dz^2): sums to ||dz|| (paper section 5.2)
+        collisions, flips, physics_error   1 on each step it happens
+        goal_progress     decrease of d_goal this step: sums to d0 - final d_goal
+        """
+        return [f"reward/{k}" for k in self._reward_names()] + [
+            "reached_goal", "reached_halfway", "success", "steps_to_goal", "elevation_cost",
+            "collisions", "flips", "physics_error", "goal_progress",
+        ]
 
     # ---- what a planner (or a curious user) may read -----------------------------------
     def pose(self, state: State):
@@ -343,19 +399,22 @@ class HtronNavEnv(Env):
         tilt = jnp.arccos(jnp.clip(rot[2, 2], -1.0, 1.0))
         parts = [jnp.array([d_goal, alpha_obs]), info["prev_action"]]
         scan = jnp.zeros((0,))
-        min_scan = jnp.asarray(jnp.inf)
+        min_obstacle = jnp.asarray(jnp.inf)
         if cfg.scenario == "obstacles":
             sensor = q[:3] + rot @ jnp.array([0.0, 0.0, cfg.lidar_height])
             if cfg.randomize_terrain:  # per-episode terrain: bilinear on the coarse grid
                 heights, lookup = info["heights"], terrain.height_at
             else:
                 heights, lookup = self.lidar_heights, lidar.nearest_height
-            scan = lidar.scan(sensor, rot, info["obstacles"], heights, self.hfield.half_x, self.hfield.half_y,
-                              cfg.n_beams, cfg.lidar_range, cfg.lidar_samples, cfg.lidar_terrain_stride, lookup)
-            min_scan = jnp.min(scan)
+            obstacle_range, ground_range = lidar.scan_components(
+                sensor, rot, info["obstacles"], heights, self.hfield.half_x, self.hfield.half_y,
+                cfg.n_beams, cfg.lidar_range, cfg.lidar_samples, cfg.lidar_terrain_stride, lookup)
+            scan = lidar.combine(obstacle_range, ground_range, cfg.lidar_range)
+            min_obstacle = jnp.min(obstacle_range)  # Eq. (4) on tree/wall returns only, not ground
             parts.append(scan)
         if cfg.scenario == "terrain":
             parts.append(jnp.array([roll, pitch]))
         obs = jnp.concatenate(parts).astype(jnp.float32)
-        sense = dict(d_goal=d_goal, alpha=alpha, roll=roll, pitch=pitch, tilt=tilt, scan=scan, min_scan=min_scan)
+        sense = dict(d_goal=d_goal, alpha=alpha, roll=roll, pitch=pitch, tilt=tilt, scan=scan,
+                     min_obstacle=min_obstacle)
         return obs, sense

@@ -6,10 +6,10 @@ trajectory"). Episodes that end early (`state.done == 1`) are frozen: the env st
 it was at the end (a `jnp.where` select) and every later step is marked invalid (`valid = 0`)
 with zero reward, so losses must weight steps by `valid`.
 
-Episode metrics contract with the env (`state.metrics`, a dict of per-step scalars):
-  * keys starting with `reward/` are per-step reward terms -> summed over the valid steps;
-  * every other key is an episode-so-far quantity kept by the env (e.g. `success`,
-    `steps_to_goal`) -> its value at the episode's last valid step (the frozen final state);
+Episode metrics follow Brax's convention (its wrappers sum `state.metrics` over steps):
+  * every key of `state.metrics` is a per-step value, summed over the valid steps of an episode
+    (the HTRON envs define theirs so that the sum is the episode's number: see
+    `envs.HtronNavEnv.metric_names`);
   * `return` (sum of rewards over valid steps) and `length` (number of valid steps) are added.
 """
 
@@ -21,7 +21,6 @@ import jax.numpy as jnp
 
 from htron_jax.distributions import project_inf_norm
 
-REWARD_TERM_PREFIX = "reward/"
 
 
 class Transition(NamedTuple):
@@ -35,7 +34,7 @@ class Transition(NamedTuple):
     valid: jax.Array  # 1 while the episode is running, 0 after it ended
     log_prob: jax.Array  # log pi(action | obs) under the policy that acted
     value: jax.Array  # V(obs) from the value network, 0 for methods without one
-    reward_terms: dict  # state.metrics['reward/...'] of this step, 0 where not valid
+    metrics: dict  # state.metrics of this step, 0 where not valid
 
 
 # policy_fn(rng, obs [num_envs, obs_size]) -> (raw_action, log_prob [num_envs], value [num_envs])
@@ -86,7 +85,7 @@ def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_lengt
             valid=valid,
             log_prob=log_prob,
             value=value,
-            reward_terms={k: masked(v) for k, v in next_state.metrics.items() if k.startswith(REWARD_TERM_PREFIX)},
+            metrics={k: masked(v) for k, v in next_state.metrics.items()},
         )
         return _freeze(state.done > 0, next_state, state), transition
 
@@ -96,12 +95,8 @@ def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_lengt
 
 def episode_metrics(transitions: Transition, final_state) -> dict:
     """Per-episode metrics [num_envs] following the contract in the module docstring."""
-    metrics = {
-        k: jnp.asarray(v, jnp.float32)
-        for k, v in final_state.metrics.items()
-        if not k.startswith(REWARD_TERM_PREFIX)
-    }
-    metrics.update({k: v.sum(axis=0) for k, v in transitions.reward_terms.items()})
+    del final_state  # kept in the signature: callers pass it; every metric is a per-step sum
+    metrics = {k: v.sum(axis=0) for k, v in transitions.metrics.items()}
     metrics["return"] = transitions.reward.sum(axis=0)
     metrics["length"] = transitions.valid.sum(axis=0)
     return metrics

@@ -52,14 +52,14 @@ def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
     np.testing.assert_array_equal(transitions.valid[:, 0], [1, 1, 1, 0, 0])
     np.testing.assert_array_equal(transitions.done[:, 0], [0, 0, 1, 0, 0])
     np.testing.assert_array_equal(transitions.reward[:, 0], [3, 3, 3, 0, 0])
-    np.testing.assert_array_equal(final_state.metrics["counter"], [3, 3, 3, 3])  # frozen after done
+    np.testing.assert_array_equal(final_state.info["counter"], [3, 3, 3, 3])  # frozen after done
     assert np.all(np.isfinite(transitions.obs)) and np.all(np.isfinite(transitions.log_prob))  # NaN steps unused
     metrics = episode_metrics(transitions, final_state)
     np.testing.assert_array_equal(metrics["return"], [9, 9, 9, 9])
     np.testing.assert_array_equal(metrics["length"], [3, 3, 3, 3])
-    np.testing.assert_array_equal(metrics["reward/one"], [3, 3, 3, 3])  # reward terms: summed
+    np.testing.assert_array_equal(metrics["reward/one"], [3, 3, 3, 3])  # every metric: summed over valid steps
     np.testing.assert_array_equal(metrics["reward/two"], [6, 6, 6, 6])
-    np.testing.assert_array_equal(metrics["counter"], [3, 3, 3, 3])  # other keys: value at the last valid step
+    np.testing.assert_array_equal(metrics["tick"], [3, 3, 3, 3])
     # the env receives the projected action; the transition keeps the raw sample and its log-prob
     assert np.max(np.abs(final_state.info["last_action"])) <= 0.5
     assert np.max(np.abs(transitions.action)) > 0.5

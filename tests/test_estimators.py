@@ -208,7 +208,7 @@ def test_gae_matches_loops_with_terminal_truncated_and_open_episodes():
     last_value = np.array([0.5, -1.0, 2.0], np.float32)
     transitions = Transition(
         obs=None, action=None, reward=jnp.asarray(rewards), done=jnp.asarray(dones), truncated=jnp.asarray(truncated),
-        valid=jnp.asarray(valid), log_prob=None, value=jnp.asarray(values), reward_terms={},
+        valid=jnp.asarray(valid), log_prob=None, value=jnp.asarray(values), metrics={},
     )
     adv, targets = generalized_advantages(transitions, jnp.asarray(last_value), 0.9, 0.8)
     expected = naive_gae(rewards, values, dones, truncated, last_value, 0.9, 0.8)

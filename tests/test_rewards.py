@@ -88,12 +88,18 @@ def test_reaching_goal_success_and_end_at_goal_flag(tmp_path):
     flat = np.zeros((GRID, GRID))
     keep_going = env_on(tmp_path, flat, name="htron_goal", goal_xy=(-4.0, 0.0), episode_length=100)
     _, traj = run(keep_going, [1.0, 0.0], 100)
-    reached = np.asarray(traj.metrics["reached_goal"])
+    reached = np.asarray(traj.metrics["reached_goal"])  # per-step event: 1 on the first-reach step
     first = int(np.argmax(reached))
-    assert reached[-1] == 1.0 and np.asarray(traj.done)[:99].max() == 0.0  # runs on past the goal
-    assert float(traj.metrics["steps_to_goal"][-1]) == first + 1  # the step count at first arrival
+    assert reached.sum() == 1.0 and np.asarray(traj.done)[:99].max() == 0.0  # runs on past the goal
+    steps = np.asarray(traj.metrics["steps_to_goal"])
+    assert steps.sum() == first + 1 and steps[first] == first + 1  # the step count at first arrival
     assert 45 <= first + 1 <= 65  # 5 m (6 m minus the 1 m goal radius) at ~1 m/s, 0.1 s steps
-    assert float(traj.metrics["success"][-1]) == 1.0
+    assert np.asarray(traj.metrics["success"]).sum() == 1.0
+    halfway = np.asarray(traj.metrics["reached_halfway"])  # d0 = 6 m: d_goal <= 3 m after ~3 m
+    assert halfway.sum() == 1.0 and 20 <= int(np.argmax(halfway)) + 1 <= 40
+    progress = np.asarray(traj.metrics["goal_progress"]).sum()
+    d_final = np.linalg.norm(np.asarray(traj.pipeline_state.qpos[-1, :2]) - np.array([-4.0, 0.0]))
+    np.testing.assert_allclose(progress, 6.0 - d_final, atol=1e-3)
     stop = env_on(tmp_path, flat, name="htron_goal", goal_xy=(-4.0, 0.0), episode_length=100, end_at_goal=True)
     _, traj2 = run(stop, [1.0, 0.0], 100)
     assert int(np.argmax(np.asarray(traj2.done))) == first
@@ -115,8 +121,9 @@ def test_elevation_cost_is_norm_of_vertical_motion(tmp_path):
     _, traj = run(env, [1.0, 0.0], 50)
     z = np.concatenate([[float(env.reset(jax.random.PRNGKey(0)).pipeline_state.qpos[2])],
                         np.asarray(traj.pipeline_state.qpos[:, 2])])
-    np.testing.assert_allclose(float(traj.metrics["elevation_cost"][-1]), np.linalg.norm(np.diff(z)), rtol=1e-3)
-    assert float(traj.metrics["elevation_cost"][-1]) > 0.05
+    cost = np.asarray(traj.metrics["elevation_cost"]).sum()  # per-step increments of ||dz||
+    np.testing.assert_allclose(cost, np.linalg.norm(np.diff(z)), rtol=1e-3)
+    assert cost > 0.05
 
 
 @pytest.mark.parametrize("signed", [True, False])

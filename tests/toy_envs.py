@@ -11,8 +11,9 @@ class PointGoalEnv(Env):
     The goal is drawn on a circle of radius `goal_distance` around the start; the observation
     is the goal's offset from the robot; an action a in [-1, 1]^2 moves the robot by
     `step_size * a`. Reward 1 on the step the robot comes within `goal_radius` of the goal,
-    which ends the episode; 0 otherwise. Metrics follow the package's contract:
-    `reward/goal` is a per-step term, `success` and `steps_to_goal` are episode-so-far values.
+    which ends the episode; 0 otherwise. Metrics follow Brax's contract (summed over steps):
+    `reward/goal` and `success` are 1 on the reaching step, `steps_to_goal` is the step count
+    on that step, so each sums to the episode's value.
     """
 
     def __init__(self, goal_distance=0.6, goal_radius=0.25, step_size=0.2):
@@ -34,7 +35,7 @@ class PointGoalEnv(Env):
         goal = state.info["goal"]
         steps = state.info["steps"] + 1.0
         reached = (jnp.linalg.norm(goal - position) <= self.goal_radius).astype(jnp.float32)
-        metrics = {"reward/goal": reached, "success": reached, "steps_to_goal": steps}
+        metrics = {"reward/goal": reached, "success": reached, "steps_to_goal": steps * reached}
         info = {"position": position, "goal": goal, "steps": steps}
         return state.replace(obs=goal - position, reward=reached, done=reached, metrics=metrics, info=info)
 
@@ -54,8 +55,9 @@ class PointGoalEnv(Env):
 class CountdownEnv(Env):
     """Deterministic env that ends after exactly `episode_steps` steps, for the metrics contract.
 
-    Each step pays reward 3 = `reward/one` (1) + `reward/two` (2); `counter` is an
-    episode-so-far metric equal to the number of steps taken; the observation counts steps too.
+    Each step pays reward 3 = `reward/one` (1) + `reward/two` (2) and the metric `tick` 1 (so
+    every metric sums to a multiple of the episode length); `info['counter']` counts steps, and
+    so does the observation.
     `info['last_action']` records the last action the env received, to check the projection.
     Stepping an episode that already ended returns NaN observations, rewards and metrics.
     """
@@ -66,19 +68,18 @@ class CountdownEnv(Env):
 
     def reset(self, rng):
         zero = jnp.zeros(())
-        metrics = {"reward/one": zero, "reward/two": zero, "counter": zero}
-        info = {"last_action": jnp.zeros(self._action_size)}
+        metrics = {"reward/one": zero, "reward/two": zero, "tick": zero}
+        info = {"last_action": jnp.zeros(self._action_size), "counter": zero}
         return State(pipeline_state=None, obs=jnp.zeros(1), reward=zero, done=zero, metrics=metrics, info=info)
 
     def step(self, state, action):
-        counter = state.metrics["counter"] + 1.0
+        counter = state.info["counter"] + 1.0
         done = (counter >= self.episode_steps).astype(jnp.float32)
         # stepping an episode that already ended returns NaN everywhere: the rollout must never use it
         poison = jnp.where(state.done > 0, jnp.nan, 1.0)
-        metrics = {"reward/one": poison, "reward/two": 2.0 * poison, "counter": counter * poison}
-        return state.replace(
-            obs=counter[None] * poison, reward=3.0 * poison, done=done, metrics=metrics, info={"last_action": action}
-        )
+        metrics = {"reward/one": poison, "reward/two": 2.0 * poison, "tick": poison}
+        info = {"last_action": action, "counter": counter * poison}
+        return state.replace(obs=counter[None] * poison, reward=3.0 * poison, done=done, metrics=metrics, info=info)
 
     @property
     def observation_size(self):

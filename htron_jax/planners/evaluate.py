@@ -12,7 +12,7 @@ from typing import Callable
 import jax
 import jax.numpy as jnp
 
-from htron_jax.rollout import REWARD_TERM_PREFIX, Transition, episode_metrics
+from htron_jax.rollout import Transition, episode_metrics
 from htron_jax.rollout import _freeze as freeze_ended  # noqa: the rollout's own freeze rule, shared on purpose
 
 ActFn = Callable  # act(state) -> action [2] for one unbatched env state
@@ -47,11 +47,7 @@ def run_episodes(env, act: ActFn, states, episode_length: int):
             valid=valid,
             log_prob=jnp.zeros((num_episodes,)),  # a deterministic planner has no log-prob
             value=jnp.zeros((num_episodes,)),
-            reward_terms={
-                k: jnp.asarray(v, jnp.float32) * valid
-                for k, v in next_state.metrics.items()
-                if k.startswith(REWARD_TERM_PREFIX)
-            },
+            metrics={k: jnp.where(valid > 0, jnp.asarray(v, jnp.float32), 0.0) for k, v in next_state.metrics.items()},
         )
         next_state = freeze_ended(state.done > 0, next_state, state)
         return next_state, (transition, jax.vmap(env.pose)(next_state))
