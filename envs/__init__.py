@@ -6,7 +6,9 @@
     state = jax.jit(env.step)(state, jnp.array([1.0, 0.0]))
 
 The names are also registered with Brax: `brax.envs.get_environment("htron_goal")`.
-This package never imports `htron_jax` (the algorithms): use it from any JAX project.
+This package never imports `htron_jax` (the algorithms): use it from any JAX project,
+including with Brax's own trainers (`brax.training.agents.ppo.train(environment=env, ...)`):
+importing it applies the one compatibility fix in `envs.brax_compat`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from __future__ import annotations
 import functools
 
 from brax import envs as brax_envs
+
+from envs import brax_compat  # noqa: F401  (restores jax.device_put_replicated for brax 0.14.2)
 
 from envs.config import SCENARIOS, NavConfig
 from envs.nav_env import HtronNavEnv

@@ -1,0 +1,155 @@
+"""The envs under Brax's own wrappers (training.wrap, EvalWrapper) and Brax's own PPO.
+
+Brax's AutoResetWrapper swaps back only `pipeline_state` and `obs` when an episode ends, and
+its wrappers sum `state.metrics` over steps. So the env must reset its own per-episode
+counters on `done`, keep metric keys that wrappers add, and define metrics whose sums mean
+something. The strongest check: with a fixed action, a deterministic env and auto-reset to
+the same first state, every episode after an auto-reset must repeat the first one exactly.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax.envs.wrappers import training as brax_training
+
+import envs
+
+EPISODE = 30  # control steps; the goal is ~1.6 m ahead, reached around step 15-20
+N_EPISODES = 3
+SMALL = {
+    "htron_goal": {},
+    "htron_obstacles": dict(n_beams=72, n_trees=0, n_walls=0),  # nothing to hit: a fixed cadence
+    "htron_terrain": {},
+}
+
+
+def small_env(name):
+    start = envs.NavConfig(scenario=name.removeprefix("htron_")).start
+    goal = (start[0] + 2.6, start[1])
+    return envs.make(name, backend="c", episode_length=EPISODE, goal_xy=goal, start_yaw=0.0, **SMALL[name])
+
+
+@pytest.fixture(scope="module", params=sorted(SMALL))
+def wrapped_run(request):
+    """Reset + EPISODE * N_EPISODES steps of two envs under brax's training.wrap, action (0.8, 0)."""
+    env = small_env(request.param)
+    wrapped = brax_training.wrap(env, episode_length=EPISODE, action_repeat=1)
+    action = jnp.tile(jnp.array([0.8, 0.0]), (2, 1))
+
+    def run(rng):
+        state = wrapped.reset(jax.random.split(rng, 2))
+
+        def body(s, _):
+            s = wrapped.step(s, action)
+            return s, s
+
+        return state, jax.lax.scan(body, state, None, EPISODE * N_EPISODES)[1]
+
+    first, traj = jax.jit(run)(jax.random.PRNGKey(3))
+    return request.param, env, first, traj
+
+
+def test_pytree_structure_is_stable_under_the_wrappers(wrapped_run):
+    _, _, first, traj = wrapped_run
+    one_step = jax.tree.map(lambda x: x[0], traj)
+    assert jax.tree.structure(first) == jax.tree.structure(one_step)
+
+
+def test_done_cadence_and_counters_reset_on_done(wrapped_run):
+    _, _, _, traj = wrapped_run
+    done = np.asarray(traj.done)[:, 0]
+    expected = np.zeros(EPISODE * N_EPISODES)
+    expected[EPISODE - 1 :: EPISODE] = 1
+    np.testing.assert_array_equal(done, expected)
+    step = np.asarray(traj.info["step"])[:, 0]
+    np.testing.assert_array_equal(step, np.tile(np.r_[np.arange(1, EPISODE), 0], N_EPISODES))
+    ends = np.flatnonzero(done)
+    for key in ("elevation_sq", "reached_goal", "reached_halfway", "counted_success"):
+        np.testing.assert_array_equal(np.asarray(traj.info[key])[ends, 0], 0.0, err_msg=key)
+    np.testing.assert_array_equal(np.asarray(traj.info["prev_action"])[ends, 0], 0.0)
+
+
+def test_every_episode_after_an_auto_reset_repeats_the_first(wrapped_run):
+    """Same first state, same action, deterministic physics: identical episodes. A counter that
+    leaked over an auto-reset (step, elevation, reached flags, prev_action) breaks this."""
+    _, _, _, traj = wrapped_run
+    obs = np.asarray(traj.obs)[:, 0].reshape(N_EPISODES, EPISODE, -1)
+    reward = np.asarray(traj.reward)[:, 0].reshape(N_EPISODES, EPISODE)
+    for k in range(1, N_EPISODES):
+        np.testing.assert_allclose(obs[k], obs[0], atol=1e-5)
+        np.testing.assert_allclose(reward[k], reward[0], atol=1e-5)
+
+
+def test_summed_metrics_are_the_episode_numbers(wrapped_run):
+    """EpisodeWrapper's `episode_metrics` at each done step: the documented episode values."""
+    _, env, _, traj = wrapped_run
+    ends = np.flatnonzero(np.asarray(traj.done)[:, 0])
+    ep = {k: np.asarray(v)[ends, 0] for k, v in traj.info["episode_metrics"].items()}
+    np.testing.assert_array_equal(ep["length"], EPISODE)
+    np.testing.assert_array_equal(ep["reached_goal"], 1.0)  # once per episode, not a count of steps
+    np.testing.assert_array_equal(ep["reached_halfway"], 1.0)
+    np.testing.assert_array_equal(ep["success"], 1.0)
+    np.testing.assert_array_equal(ep["collisions"], 0.0)
+    assert np.all((ep["steps_to_goal"] >= 10) & (ep["steps_to_goal"] <= 25)), ep["steps_to_goal"]
+    np.testing.assert_allclose(ep["steps_to_goal"], ep["steps_to_goal"][0])
+    # The same episode without any wrapper (the last wrapped step already shows the reset state,
+    # so the raw trajectory comes from the bare env): its summed metrics and the raw geometry.
+    rng0 = jax.random.split(jax.random.PRNGKey(3), 2)[0]
+
+    def bare(rng):
+        s0 = env.reset(rng)
+        return s0, jax.lax.scan(lambda s, _: (env.step(s, jnp.array([0.8, 0.0])),) * 2, s0, None, EPISODE)[1]
+
+    s0, raw = jax.jit(bare)(rng0)
+    for key, value in raw.metrics.items():
+        np.testing.assert_allclose(ep[key][0], np.asarray(value).sum(), rtol=1e-5, atol=1e-6, err_msg=key)
+    z = np.r_[float(s0.pipeline_state.qpos[2]), np.asarray(raw.pipeline_state.qpos)[:, 2]]
+    np.testing.assert_allclose(ep["elevation_cost"][0], np.linalg.norm(np.diff(z)), rtol=1e-4, atol=1e-5)
+    d_final = np.linalg.norm(np.asarray(raw.pipeline_state.qpos)[-1, :2] - np.asarray(s0.info["goal"]))
+    np.testing.assert_allclose(ep["goal_progress"][0], float(s0.info["d0"]) - d_final, atol=1e-4)
+    np.testing.assert_allclose(ep["sum_reward"][0], np.asarray(raw.reward).sum(), rtol=1e-5)
+
+
+def test_eval_wrapper_keys_are_kept_and_summed():
+    env = small_env("htron_goal")
+    wrapped = brax_training.EvalWrapper(brax_training.wrap(env, episode_length=EPISODE, action_repeat=1))
+
+    def run(rng):
+        state = wrapped.reset(jax.random.split(rng, 2))
+        return jax.lax.scan(lambda s, _: (wrapped.step(s, jnp.tile(jnp.array([0.8, 0.0]), (2, 1))), None),
+                            state, None, EPISODE)[0]
+
+    final = jax.jit(run)(jax.random.PRNGKey(0))
+    assert "reward" in final.metrics  # added by EvalWrapper, kept by the env's step
+    summed = final.info["eval_metrics"].episode_metrics
+    np.testing.assert_array_equal(np.asarray(summed["success"]), 1.0)
+    np.testing.assert_array_equal(np.asarray(summed["reached_goal"]), 1.0)
+
+
+def test_brax_compat_restores_device_put_replicated():
+    import envs.brax_compat  # noqa: F401 (imported by `import envs` already)
+
+    x = {"a": jnp.arange(3.0)}
+    y = jax.device_put_replicated(x, jax.local_devices())
+    assert y["a"].shape == (len(jax.local_devices()), 3)
+    np.testing.assert_array_equal(np.asarray(y["a"][0]), [0.0, 1.0, 2.0])
+
+
+def test_brax_ppo_trains_on_htron_goal_unpatched():
+    """`import envs` + brax.training's PPO, as a user's script would write it, tiny budget."""
+    from brax.training.agents.ppo import train as brax_ppo
+
+    env = envs.make("htron_goal", backend="c", episode_length=20)
+    progress = []
+    _, params, metrics = brax_ppo.train(
+        environment=env, num_timesteps=320, episode_length=20, num_envs=4, batch_size=4, num_minibatches=2,
+        unroll_length=5, num_updates_per_batch=1, num_evals=2, num_eval_envs=2, seed=0,
+        progress_fn=lambda step, m: progress.append((step, m)),
+    )
+    assert len(progress) == 2 and progress[-1][0] >= 320
+    for key in ("eval/episode_reward", "eval/episode_success", "eval/episode_reached_goal"):
+        assert np.isfinite(float(progress[-1][1][key])), key
+    assert 0.0 <= float(progress[-1][1]["eval/episode_reached_goal"]) <= 1.0  # an episode count, not steps
