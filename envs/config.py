@@ -109,6 +109,22 @@ class NavConfig:
                     fail(f"{name} must be two finite numbers, got {v!r}")
                 if max(abs(c) for c in v) > half - 3:
                     fail(f"{name}={v} is outside the map interior (|x|, |y| <= {half - 3})")
+        start, goal = self.start, self.goal
+        gap = math.dist(start, goal)
+        if not self.randomize_start_goal and gap <= self.goal_radius:
+            fail(f"start {tuple(start)} and goal {tuple(goal)} are {gap:.3g} m apart, within goal_radius "
+                 f"({self.goal_radius}): the episode would start at the goal; move start_xy or goal_xy")
+        if self.randomize_start_goal and lo <= self.goal_radius:
+            fail(f"goal_distance_range {self.goal_distance_range} must start beyond goal_radius ({self.goal_radius})")
+        if self.randomize_start_goal and hi > half - 8:
+            fail(f"goal_distance_range {self.goal_distance_range} does not fit the {self.terrain_size_m} m map "
+                 f"(high end must be <= {half - 8})")
+        if self.elevation_max_m is not None and (
+            not isinstance(self.elevation_max_m, (int, float)) or not math.isfinite(self.elevation_max_m)
+            or not 0 < self.elevation_max_m <= self.terrain_size_m
+        ):
+            fail(f"elevation_max_m must be in (0, terrain_size_m = {self.terrain_size_m}] metres, "
+                 f"got {self.elevation_max_m!r}")
         if self.randomize_terrain and self.backend != "mjx":
             fail("randomize_terrain needs backend='mjx' (the C backend has one fixed terrain)")
         if self.randomize_terrain and self.elevation_map is not None:

@@ -28,77 +28,23 @@ Interpretation choices (the paper leaves them open), all configurable in `NavCon
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import Env, State
 
-from envs import lidar, robot, terrain
+from envs import layout, lidar, robot, terrain
 from envs.config import NavConfig
+from envs.geometry import quat_to_mat, roll_pitch_yaw, strong_float32, wrap_angle
 from envs.physics import make_physics
+from envs.rewards import reward_terms
+
+__all__ = ["HtronNavEnv", "reward_terms"]
 
 HFIELD_Z_SCALE_RANDOM = 6.0  # metres of hfield range when terrain is drawn per episode
-
-
-def quat_to_mat(q):
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return jnp.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def roll_pitch_yaw(q):
-    """Z-Y-X Euler angles of a MuJoCo (w, x, y, z) quaternion."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    roll = jnp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = jnp.arcsin(jnp.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def strong_float32(tree):
-    """Floats -> strongly typed float32, so `reset` and `step` return identical pytree types
-    (a weak-typed leaf in `reset` would make `jit(step)` compile twice)."""
-
-    def cast(x):
-        x = jnp.asarray(x)
-        return x.astype(jnp.float32) if jnp.issubdtype(x.dtype, jnp.floating) else x
-
-    return jax.tree.map(cast, tree)
-
-
-def wrap_angle(a):
-    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
-
-
-def gaussian_bump(x, sigma):
-    """Peak-normalised bump: 1 at x = 0, ~0 beyond 3 sigma."""
-    return jnp.exp(-0.5 * (x / sigma) ** 2)
-
-
-def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_obstacle, roll, pitch):
-    """Named reward terms of Eqs. (3)-(5) for one step (only the scenario's terms)."""
-    terms = {
-        # Eq. (3): r_heading = 1{|alpha_goal| <= pi/4}
-        "heading": (jnp.abs(alpha) <= cfg.heading_window).astype(jnp.float32),
-        # Eq. (3): r_dist = beta_g/2 N(d0/2, sigma_g) + beta_g N(0, sigma_g), peak-normalised
-        "dist": cfg.beta_goal / 2 * gaussian_bump((d_goal - d0 / 2) / d0, cfg.sigma_goal)
-        + cfg.beta_goal * gaussian_bump(d_goal / d0, cfg.sigma_goal),
-    }
-    if cfg.scenario == "obstacles":
-        # Eq. (4): r_obs = -100 if min(D_obs) <= d_collision (tree and wall returns)
-        terms["obs"] = jnp.where(min_obstacle <= cfg.d_collision, cfg.collision_penalty, 0.0)
-    if cfg.scenario == "terrain":
-        # Eq. (5): r_stable, paid as a penalty
-        unstable = (jnp.abs(roll) >= cfg.tilt_limit) | (jnp.abs(pitch) >= cfg.tilt_limit)
-        terms["stable"] = jnp.where(unstable, cfg.stable_penalty, 0.0)
-    return terms
+LEVEL_SLOPE_DEG = 20.0  # random starts and goals on a fixed terrain: no slope steeper than this ...
+LEVEL_RADIUS_M = 1.0  # ... within this radius (the robot footprint, 0.6 m, with a margin)
 
 
 class HtronNavEnv(Env):
@@ -127,6 +73,11 @@ class HtronNavEnv(Env):
         self.lidar_heights = lidar.upsample_heights(self.heights, 4)
         self.mj_model = robot.build_model(self.hfield, heights)
         self.physics = make_physics(cfg.backend, self.mj_model)
+        # Random layouts on a fixed terrain are drawn on level ground (per-episode terrain is
+        # flattened around whatever start and goal were drawn instead).
+        self._level_mask = None
+        if cfg.randomize_start_goal and not cfg.randomize_terrain:
+            self._level_mask = jnp.asarray(layout.level_ground_mask(heights, half, LEVEL_SLOPE_DEG, LEVEL_RADIUS_M))
         self._obs_size = 4 + (cfg.n_beams if cfg.scenario == "obstacles" else 0) + (
             2 if cfg.scenario == "terrain" else 0
         )
@@ -151,14 +102,14 @@ class HtronNavEnv(Env):
     def reset(self, rng: jax.Array) -> State:
         cfg = self.config
         rng, k_layout, k_obst, k_terrain = jax.random.split(rng, 4)
-        start, goal, yaw = self._layout(k_layout)
+        start, goal, yaw = layout.draw_layout(cfg, k_layout, self.hfield.half_x, self._level_mask)
         heights = self.heights
         if cfg.randomize_terrain:
             heights = terrain.procedural_terrain(
                 k_terrain, cfg.scenario, self.hfield.nrow, self.hfield.ncol, self.hfield.half_x, start, goal
             )
             heights = jnp.minimum(heights, self.hfield.z_scale)
-        obstacles = self._obstacles(k_obst, start, goal)
+        obstacles = layout.place_obstacles(cfg, k_obst, start, goal)
         z0 = terrain.height_at(heights, self.hfield.half_x, self.hfield.half_y, start[0], start[1])
         qpos = jnp.concatenate(
             [
@@ -335,57 +286,6 @@ class HtronNavEnv(Env):
         half_track = cfg.track_factor * robot.TRACK / 2
         left, right = (v - w * half_track) / robot.WHEEL_RADIUS, (v + w * half_track) / robot.WHEEL_RADIUS
         return jnp.array([left, left, right, right])
-
-    def _layout(self, rng):
-        cfg = self.config
-        start, goal = jnp.asarray(cfg.start, jnp.float32), jnp.asarray(cfg.goal, jnp.float32)
-        if cfg.randomize_start_goal:
-            k1, k2, k3, k4 = jax.random.split(rng, 4)
-            lo, hi = cfg.goal_distance_range
-            dist = jax.random.uniform(k2, (), minval=lo, maxval=hi)
-            bearing = jax.random.uniform(k3, (), minval=-math.pi, maxval=math.pi)
-            room = self.hfield.half_x - 5.0 - hi
-            start = jax.random.uniform(k1, (2,), minval=-room, maxval=room)
-            goal = start + dist * jnp.array([jnp.cos(bearing), jnp.sin(bearing)])
-            yaw = jax.random.uniform(k4, (), minval=-math.pi, maxval=math.pi)
-        else:
-            to_goal = jnp.arctan2(goal[1] - start[1], goal[0] - start[0])
-            yaw = jnp.asarray(cfg.start_yaw if cfg.start_yaw is not None else to_goal - math.pi / 2)
-        return start, goal, yaw
-
-    def _obstacles(self, rng, start, goal):
-        """Trees (circles) and walls (segments) placed uniformly around the start-goal box,
-        re-drawn per reset; any that would come within 2.5 m of the start or the goal is moved
-        off the map (so the counts, and the compiled shapes, stay static)."""
-        cfg = self.config
-        n_t = cfg.n_trees if cfg.scenario == "obstacles" else 0
-        n_w = cfg.n_walls if cfg.scenario == "obstacles" else 0
-        clear = 2.5
-        lo = jnp.minimum(start, goal) - 6.0
-        hi = jnp.maximum(start, goal) + 6.0
-        k1, k2, k3, k4, k5 = jax.random.split(rng, 5)
-        tree_xy = jax.random.uniform(k1, (n_t, 2), minval=lo, maxval=hi)
-        tree_r = jax.random.uniform(k2, (n_t,), minval=0.15, maxval=0.4)
-        centre = jax.random.uniform(k3, (n_w, 2), minval=lo, maxval=hi)
-        length = jax.random.uniform(k4, (n_w,), minval=3.0, maxval=8.0)
-        ang = jax.random.uniform(k5, (n_w,), minval=0.0, maxval=math.pi)
-        half_dir = 0.5 * length[:, None] * jnp.stack([jnp.cos(ang), jnp.sin(ang)], -1)
-        wall_a, wall_b = centre - half_dir, centre + half_dir
-        far = jnp.array([1e4, 1e4])
-
-        def dist_to_segment(p, a, b):
-            ab = b - a
-            t = jnp.clip(jnp.sum((p - a) * ab, -1) / jnp.maximum(jnp.sum(ab * ab, -1), 1e-9), 0.0, 1.0)
-            return jnp.linalg.norm(a + t[..., None] * ab - p, axis=-1)
-
-        bad_tree = (jnp.linalg.norm(tree_xy - start, axis=-1) - tree_r < clear) | (
-            jnp.linalg.norm(tree_xy - goal, axis=-1) - tree_r < clear
-        )
-        bad_wall = (dist_to_segment(start, wall_a, wall_b) < clear) | (dist_to_segment(goal, wall_a, wall_b) < clear)
-        tree_xy = jnp.where(bad_tree[:, None], far, tree_xy)
-        wall_a = jnp.where(bad_wall[:, None], far, wall_a)
-        wall_b = jnp.where(bad_wall[:, None], far + 1.0, wall_b)
-        return {"tree_xy": tree_xy, "tree_r": tree_r, "wall_a": wall_a, "wall_b": wall_b}
 
     def _observe(self, pstate, info):
         cfg = self.config

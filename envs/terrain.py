@@ -100,23 +100,32 @@ def load_elevation_map(path: str, extent_m: float, max_height_m: float | None = 
     if not os.path.exists(path):
         raise FileNotFoundError(f"elevation map not found: {path!r}")
     if path.endswith(".npy"):
-        heights = np.load(path)
+        try:
+            heights = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as e:
+            raise ValueError(f"elevation_map {path!r} is not a readable .npy array ({e})") from e
     elif path.endswith(".png"):
-        from PIL import Image
+        from PIL import Image, UnidentifiedImageError
 
-        img = Image.open(path)
+        try:
+            img = Image.open(path)
+            img.load()
+        except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
+            raise ValueError(f"elevation_map {path!r} is not a readable PNG image ({e})") from e
         if img.mode not in ("I;16", "I;16B", "I", "I;16L"):
             raise ValueError(f"elevation PNG {path!r} must be 16-bit greyscale, got mode {img.mode!r}")
-        if max_height_m is None or max_height_m <= 0:
-            raise ValueError(f"a 16-bit PNG needs max_height_m > 0 to scale it, got {max_height_m!r}")
+        if max_height_m is None or not np.isfinite(max_height_m) or max_height_m <= 0:
+            raise ValueError(f"a 16-bit PNG needs elevation_max_m > 0 to scale it, got {max_height_m!r}")
         heights = np.asarray(img, dtype=np.float64) / 65535.0 * max_height_m
     else:
         raise ValueError(f"elevation map must be .npy or .png, got {path!r}")
-    return validate_heights(heights, name=path)
+    return validate_heights(heights, name=f"elevation_map {path!r}", extent_m=extent_m)
 
 
-def validate_heights(heights, name: str = "heights") -> np.ndarray:
-    """Check a user elevation grid: 2-D, square-ish real numbers, no NaN/inf."""
+def validate_heights(heights, name: str = "heights", extent_m: float | None = None) -> np.ndarray:
+    """Check a user elevation grid: 2-D real numbers, no NaN/inf, and a relief a ground robot
+    could meet: at most the map's side length (a mean slope of 45 degrees across the whole
+    map), so a unit mistake (millimetres read as metres, 1e9) fails here, not in the physics."""
     heights = np.asarray(heights)
     if heights.ndim != 2:
         raise ValueError(f"{name}: elevation map must be 2-D (rows, cols), got shape {heights.shape}")
@@ -128,6 +137,10 @@ def validate_heights(heights, name: str = "heights") -> np.ndarray:
         n_bad = int(np.sum(~np.isfinite(heights)))
         raise ValueError(f"{name}: elevation map has {n_bad} NaN or infinite cells")
     heights = heights.astype(np.float64)
+    relief = float(heights.max() - heights.min())
+    if extent_m is not None and relief > extent_m:
+        raise ValueError(f"{name}: relief {relief:.6g} m exceeds the map's side ({extent_m:g} m); "
+                         "check its units (metres) or elevation_max_m")
     return heights - heights.min()
 
 

@@ -71,3 +71,68 @@ def test_bad_elevation_maps_raise_clear_errors(tmp_path):
         terrain.load_elevation_map(str(tmp_path / "m.tif"), 50.0)
     with pytest.raises(ValueError, match="terrain_size_m must be a positive finite number, got -1"):
         envs.make("htron_goal", backend="c", elevation_map=str(tmp_path / "ok.npy"), terrain_size_m=-1.0)
+
+
+def test_meaningless_and_corrupt_elevation_maps_name_the_option(tmp_path):
+    huge = np.zeros((16, 16))
+    huge[5, 5] = 1e9  # a unit mistake: no ground robot meets a 1e9 m relief
+    np.save(tmp_path / "huge.npy", huge)
+    with pytest.raises(ValueError, match="elevation_map '.*huge.npy': relief 1e\\+09 m exceeds the map's side"):
+        envs.make("htron_goal", backend="c", elevation_map=str(tmp_path / "huge.npy"), terrain_size_m=50.0)
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"garbage" * 10)
+    with pytest.raises(ValueError, match="elevation_map '.*bad.png' is not a readable PNG image"):
+        envs.make("htron_goal", backend="c", elevation_map=str(tmp_path / "bad.png"), elevation_max_m=2.0)
+    (tmp_path / "bad.npy").write_bytes(b"not numpy at all")
+    with pytest.raises(ValueError, match="elevation_map '.*bad.npy' is not a readable .npy array"):
+        envs.make("htron_goal", backend="c", elevation_map=str(tmp_path / "bad.npy"))
+    np.save(tmp_path / "ok.npy", np.zeros((16, 16)))
+    for bad in (0.0, -1.0, float("nan"), 1e9):
+        with pytest.raises(ValueError, match="elevation_max_m must be in \\(0, terrain_size_m"):
+            envs.make("htron_goal", backend="c", elevation_map=str(tmp_path / "ok.npy"), elevation_max_m=bad)
+
+
+def test_degenerate_layouts_are_rejected():
+    with pytest.raises(ValueError, match="start \\(0.0, 0.0\\) and goal \\(0.0, 0.0\\) are 0 m apart, within goal_radius"):
+        envs.make("htron_goal", backend="c", start_xy=(0.0, 0.0), goal_xy=(0.0, 0.0))
+    with pytest.raises(ValueError, match="are 0.5 m apart, within goal_radius \\(1.0\\)"):
+        envs.make("htron_goal", backend="c", start_xy=(0.0, 0.0), goal_xy=(0.5, 0.0))
+    with pytest.raises(ValueError, match="goal_distance_range \\(0.5, 5.0\\) must start beyond goal_radius"):
+        envs.make("htron_goal", backend="c", randomize_start_goal=True, goal_distance_range=(0.5, 5.0))
+    with pytest.raises(ValueError, match="goal_distance_range \\(10.0, 45.0\\) does not fit"):
+        envs.make("htron_goal", backend="c", randomize_start_goal=True, goal_distance_range=(10.0, 45.0))
+
+
+def test_level_ground_mask_matches_a_ramp():
+    from envs.layout import level_ground_mask
+
+    x = np.linspace(-20, 20, 81)  # 0.5 m cells
+    heights = np.repeat(np.clip(np.tan(np.radians(30)) * (x - 5.0), 0, None)[None, :], 81, axis=0)
+    mask = level_ground_mask(heights, 20.0, max_slope_deg=12.0, radius_m=1.5)
+    cols_level = mask.all(axis=0)
+    assert cols_level[x < 5.0 - 2.0].all()  # flat ground 1.5 m (+ a cell) clear of the ramp's foot
+    assert not cols_level[x > 5.0 - 1.0].any()  # the 30 degree ramp, and its margin
+
+
+def test_random_layouts_on_the_terrain_scenario_stand_on_level_ground():
+    """The fixed terrain is flattened only around the default start and goal: random layouts
+    must be drawn where the robot can stand (they used to tip over within 5 steps)."""
+    import jax
+    import jax.numpy as jnp
+
+    env = envs.make("htron_terrain", backend="c", randomize_start_goal=True, episode_length=20)
+    from envs.layout import level_ground_mask
+
+    level = level_ground_mask(np.asarray(env.heights), env.hfield.half_x, 20.0, 1.0)
+    assert 0.02 < level.mean() < 0.98  # the scene has both level and steep ground
+    keys = jax.random.split(jax.random.PRNGKey(0), 16)
+    states = jax.jit(jax.vmap(env.reset))(keys)
+    half, n = env.hfield.half_x, level.shape[0]
+    for xy in (np.asarray(states.pipeline_state.qpos[:, :2]), np.asarray(states.info["goal"])):
+        idx = np.round((xy + half) / (2 * half) * (n - 1)).astype(int)
+        assert level[idx[:, 1], idx[:, 0]].all()
+
+    def park(s):
+        return jax.lax.scan(lambda s, _: (env.step(s, jnp.zeros(2)),) * 2, s, None, 20)[1]
+
+    traj = jax.jit(jax.vmap(park))(states)
+    assert float(np.asarray(traj.metrics["flips"]).sum()) == 0

@@ -1,0 +1,41 @@
+"""Small pure-JAX helpers on poses and pytrees shared by the env and its sensors."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def quat_to_mat(q):
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return jnp.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def roll_pitch_yaw(q):
+    """Z-Y-X Euler angles of a MuJoCo (w, x, y, z) quaternion."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    roll = jnp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = jnp.arcsin(jnp.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def strong_float32(tree):
+    """Floats -> strongly typed float32, so `reset` and `step` return identical pytree types
+    (a weak-typed leaf in `reset` would make `jit(step)` compile twice)."""
+
+    def cast(x):
+        x = jnp.asarray(x)
+        return x.astype(jnp.float32) if jnp.issubdtype(x.dtype, jnp.floating) else x
+
+    return jax.tree.map(cast, tree)
+
+
+def wrap_angle(a):
+    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
