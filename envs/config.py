@@ -46,7 +46,9 @@ class NavConfig:
     track_factor: float = 3.0  # effective / geometric track in the skid-steer mapping
     # Rewards (Eqs. 3-5)
     beta_goal: float = 10.0  # beta_g: goal bump height (halfway bump is beta_g / 2)
-    sigma_goal: float = 0.05  # sigma_g, in units of the initial goal distance (<= 0.1, paper)
+    sigma_goal: float = 0.05  # sigma_g (<= 0.1, paper), in `sigma_goal_units`
+    sigma_goal_units: str = "d0"  # "d0": a fraction of the initial goal distance (0.05 x 20 m = 1 m); "m": metres
+    goal_distance_obs: str = "raw"  # d_goal in the observation: "raw" metres (paper) or "d0" (d_goal / d0)
     heading_window: float = math.pi / 4  # r_heading = 1{|alpha_goal| <= pi/4}
     collision_penalty: float = -100.0  # Eq. (4)
     d_collision: float = 0.6  # metres from the robot centre (chassis half-length 0.495 + margin)
@@ -69,6 +71,10 @@ class NavConfig:
 
         if self.scenario not in SCENARIOS:
             fail(f"scenario must be one of {SCENARIOS}, got {self.scenario!r}")
+        if self.sigma_goal_units not in ("d0", "m"):
+            fail(f"sigma_goal_units must be 'd0' or 'm', got {self.sigma_goal_units!r}")
+        if self.goal_distance_obs not in ("raw", "d0"):
+            fail(f"goal_distance_obs must be 'raw' or 'd0', got {self.goal_distance_obs!r}")
         if self.backend not in ("mjx", "c"):
             fail(f"backend must be 'mjx' or 'c', got {self.backend!r}")
         for name in ("episode_length", "terrain_grid", "n_beams", "lidar_samples", "lidar_terrain_stride"):

@@ -297,7 +297,8 @@ class HtronNavEnv(Env):
         alpha = wrap_angle(jnp.arctan2(to_goal[1], to_goal[0]) - yaw)
         alpha_obs = alpha if cfg.signed_alpha else jnp.abs(alpha)
         tilt = jnp.arccos(jnp.clip(rot[2, 2], -1.0, 1.0))
-        parts = [jnp.array([d_goal, alpha_obs]), info["prev_action"]]
+        d_obs = d_goal if cfg.goal_distance_obs == "raw" else d_goal / info["d0"]
+        parts = [jnp.array([d_obs, alpha_obs]), info["prev_action"]]
         scan = jnp.zeros((0,))
         min_obstacle = jnp.asarray(jnp.inf)
         if cfg.scenario == "obstacles":

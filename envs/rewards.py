@@ -14,12 +14,13 @@ def gaussian_bump(x, sigma):
 
 def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_obstacle, roll, pitch):
     """Named reward terms of Eqs. (3)-(5) for one step (only the scenario's terms)."""
+    scale = d0 if cfg.sigma_goal_units == "d0" else 1.0  # sigma_g in units of d0, or metres
     terms = {
         # Eq. (3): r_heading = 1{|alpha_goal| <= pi/4}
         "heading": (jnp.abs(alpha) <= cfg.heading_window).astype(jnp.float32),
         # Eq. (3): r_dist = beta_g/2 N(d0/2, sigma_g) + beta_g N(0, sigma_g), peak-normalised
-        "dist": cfg.beta_goal / 2 * gaussian_bump((d_goal - d0 / 2) / d0, cfg.sigma_goal)
-        + cfg.beta_goal * gaussian_bump(d_goal / d0, cfg.sigma_goal),
+        "dist": cfg.beta_goal / 2 * gaussian_bump((d_goal - d0 / 2) / scale, cfg.sigma_goal)
+        + cfg.beta_goal * gaussian_bump(d_goal / scale, cfg.sigma_goal),
     }
     if cfg.scenario == "obstacles":
         # Eq. (4): r_obs = -100 if min(D_obs) <= d_collision (tree and wall returns)

@@ -41,6 +41,26 @@ def test_distance_bumps():
     assert abs(terms(d=0.0, beta_goal=3.0)["dist"] - 3.0) < 1e-5
 
 
+def test_distance_bumps_in_metres():
+    """sigma_goal_units='m': the bumps' width no longer scales with d0."""
+    beta, sigma = 10.0, 0.1
+    for d0 in (5.0, 40.0):
+        assert abs(terms(d=sigma, d0=d0, sigma_goal=sigma, sigma_goal_units="m")["dist"] - beta * math.exp(-0.5)) < 1e-4
+        assert abs(terms(d=d0 / 2 - sigma, d0=d0, sigma_goal=sigma, sigma_goal_units="m")["dist"]
+                   - beta / 2 * math.exp(-0.5)) < 1e-4
+    with pytest.raises(ValueError, match="sigma_goal_units must be 'd0' or 'm', got 'cm'"):
+        NavConfig(sigma_goal_units="cm").validate()
+
+
+def test_goal_distance_observation_raw_or_normalised(tmp_path):
+    flat = np.zeros((GRID, GRID))
+    raw = env_on(tmp_path, flat, name="htron_goal", goal_xy=(2.0, 5.0))
+    scaled = env_on(tmp_path, flat, name="htron_goal", goal_xy=(2.0, 5.0), goal_distance_obs="d0")
+    d0 = math.hypot(12.0, 5.0)  # start (-10, 0)
+    assert abs(float(raw.reset(jax.random.PRNGKey(0)).obs[0]) - d0) < 1e-4
+    assert abs(float(scaled.reset(jax.random.PRNGKey(0)).obs[0]) - 1.0) < 1e-6
+
+
 def test_collision_penalty():
     assert terms("obstacles", min_scan=0.59)["obs"] == -100.0
     assert terms("obstacles", min_scan=0.61)["obs"] == 0.0
