@@ -1,10 +1,12 @@
-"""Seeds x sigmas of one (method, scenario) as ONE jitted, vmapped training program.
+"""Seeds x sigmas (x float hyperparameters) of one (method, scenario) as ONE jitted, vmapped program.
 
-The flat batch of (seed, sigma) pairs is vmapped (and sharded over `jax.devices()` when there
+The flat batch of (seed, sigma, *float_grid values) tuples is vmapped (and sharded over `jax.devices()` when there
 are several); training runs in chunks of updates with a Python loop outside jit, so we can
 show progress and checkpoint after every chunk. A sweep killed at any point and restarted
 resumes from its last checkpoint and ends with results identical to an uninterrupted run:
 the rng lives in the train state, and a chunk is the same pure function either way.
+Float hyperparameters in `RunSpec.float_grid` are pytree leaves of the algorithm config: the
+trainer is built inside the vmapped function from `config.replace(field=traced_value)`.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import itertools
 import json
 import os
 import time
@@ -39,10 +42,17 @@ class RunSpec:
     chunk_updates: int = 10
     env_overrides: tuple = (("backend", "c"),)
     algo_overrides: tuple = ()
+    float_grid: tuple = ()  # ((field, (v1, v2, ...)), ...): float config leaves vmapped in the program
 
     def validate(self):
         if not self.seeds:
             raise ValueError("RunSpec: seeds must not be empty")
+        fields = [f for f, _ in self.float_grid]
+        if len(set(fields)) != len(fields) or set(fields) & {k for k, _ in self.algo_overrides}:
+            raise ValueError(f"RunSpec: float_grid fields {fields} repeat or are also in algo_overrides")
+        for name, values in self.float_grid:
+            if not values or not all(isinstance(v, float) and np.isfinite(v) for v in values):
+                raise ValueError(f"RunSpec: float_grid {name} needs finite float values, got {values!r}")
         if not self.sigmas or any((not np.isfinite(s)) or s <= 0 for s in self.sigmas):
             raise ValueError(f"RunSpec: sigmas must be positive finite numbers, got {self.sigmas}")
         for name in ("num_updates", "chunk_updates"):
@@ -55,7 +65,20 @@ class RunSpec:
         d = dataclasses.asdict(self)
         d["env_overrides"] = dict(self.env_overrides)
         d["algo_overrides"] = dict(self.algo_overrides)
+        if self.float_grid:
+            d["float_grid"] = {name: list(values) for name, values in self.float_grid}
+        else:  # absent, not empty: a spec without it keeps the key (and checkpoint) it had before
+            del d["float_grid"]
         return d
+
+    def runs(self) -> list:
+        """The flat batch the program vmaps: (seed, sigma, *float values), in batch_shape's C order."""
+        return list(itertools.product(self.seeds, self.sigmas, *(values for _, values in self.float_grid)))
+
+    @property
+    def batch_shape(self) -> tuple:
+        """The run axes in front of every metric: (seeds, sigmas, *float_grid lengths)."""
+        return (len(self.seeds), len(self.sigmas), *(len(v) for _, v in self.float_grid))
 
     def key(self) -> str:
         """Names the checkpoint: any change to the spec, or to the code that trains (envs/,
@@ -78,15 +101,49 @@ def code_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
+# ---- the one place that knows how the algorithm config names its episode sizes -------------
+RUNNER_SET_ALGO_FIELDS = ("num_updates", "episode_length")  # set here, not by a sweep's --algo
+
+
+def algo_config(method: str, episode_length: int, num_updates: int, overrides: dict):
+    """The validated config of `method` for an env with `episode_length`-step episodes."""
+    return make_config(method, num_updates=num_updates, episode_length=episode_length, **overrides)
+
+
+def episodes_per_update(config) -> int:
+    return config.num_envs
+
+
+def env_steps_per_update(config) -> int:
+    """Env steps one policy update collects (episodes per update x steps per episode)."""
+    return episodes_per_update(config) * config.episode_length
+
+
+def float_leaves(config) -> tuple:
+    """Names of the config's float pytree leaves: the fields a sweep can vmap over."""
+    return tuple(f.name for f in dataclasses.fields(config)
+                 if f.metadata.get("pytree_node", True) and isinstance(getattr(config, f.name), float))
+
+
+def check_float_grid(config, float_grid):
+    """Each float_grid field must be a float leaf of `config`; each value must validate."""
+    leaves = float_leaves(config)
+    for name, values in float_grid:
+        if name not in leaves:
+            raise ValueError(f"float_grid field {name!r} is not a float hyperparameter of "
+                             f"{type(config).__name__}; vmappable: {list(leaves)}")
+        for v in values:
+            config.replace(**{name: v}).validate()
+
+
 def build(spec: RunSpec):
     env = envs.make(f"htron_{spec.scenario}", **dict(spec.env_overrides))
-    config = make_config(spec.method, num_updates=spec.num_updates,
-                         episode_length=env.config.episode_length, **dict(spec.algo_overrides))
+    config = algo_config(spec.method, env.config.episode_length, spec.num_updates, dict(spec.algo_overrides))
     return env, config, make_trainer(env, config)
 
 
 def _batch_sharding(n: int):
-    """Shard the flat (seed, sigma) axis over all devices when it divides evenly."""
+    """Shard the flat run axis over all devices when it divides evenly."""
     devices = jax.devices()
     if len(devices) < 2 or n % len(devices):
         return None
@@ -97,9 +154,9 @@ def _batch_sharding(n: int):
 @dataclasses.dataclass
 class SweepResult:
     spec: RunSpec
-    metrics: dict  # name -> [n_seeds, n_sigmas, num_updates, num_envs]
-    params: dict  # final policy (and value) params, leaves [n_seeds, n_sigmas, ...]
-    wall_time_s: float
+    metrics: dict  # name -> [*spec.batch_shape, num_updates, num_envs]
+    params: dict  # final policy (and value) params, leaves [*spec.batch_shape, ...]
+    wall_time_s: float  # training time summed over every process that worked on it (resumes too)
     env_steps: int
     resumed_from: int  # updates restored from a checkpoint (0: fresh)
 
@@ -111,7 +168,7 @@ class SweepStopped(KeyboardInterrupt):
 def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None,
               stop_after_chunks: Optional[int] = None, physics_threads: Optional[int] = None,
               should_stop: Optional[Callable[[], bool]] = None) -> SweepResult:
-    """Train every (seed, sigma) of `spec`; resume from `checkpoint_dir` when possible.
+    """Train every (seed, sigma, *float_grid values) of `spec`; resume from `checkpoint_dir` when possible.
 
     `progress(done_updates, total_updates, env_steps_per_s)` is called after every chunk.
     `physics_threads` sets the C backend's rollout threads (results do not depend on it).
@@ -122,22 +179,29 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
     """
     spec.validate()
     env, config, trainer = build(spec)
+    check_float_grid(config, spec.float_grid)
     if physics_threads is not None and hasattr(env.physics, "set_threads"):
         env.physics.set_threads(physics_threads)
-    pairs = [(s, g) for s in spec.seeds for g in spec.sigmas]
-    n = len(pairs)
-    rngs = jnp.stack([jax.random.PRNGKey(s) for s, _ in pairs])
-    sigmas = jnp.asarray([g for _, g in pairs], jnp.float32)
+    names = [name for name, _ in spec.float_grid]
+    runs = spec.runs()
+    n = len(runs)
+    rngs = jnp.stack([jax.random.PRNGKey(r[0]) for r in runs])
+    sigmas = jnp.asarray([r[1] for r in runs], jnp.float32)
+    floats = {name: jnp.asarray([r[2 + i] for r in runs], jnp.float32) for i, name in enumerate(names)}
     sharding = _batch_sharding(n)
     if sharding is not None:
-        rngs, sigmas = jax.device_put(rngs, sharding), jax.device_put(sigmas, sharding)
-    state = jax.jit(jax.vmap(trainer.init))(rngs, sigmas)
+        rngs, sigmas, floats = jax.device_put((rngs, sigmas, floats), sharding)
+
+    def trainer_for(values):  # values: {field: traced float}; {} keeps the statically built trainer
+        return make_trainer(env, config.replace(**values)) if values else trainer
+
+    state = jax.jit(jax.vmap(lambda rng, sigma, values: trainer_for(values).init(rng, sigma)))(rngs, sigmas, floats)
 
     @functools.lru_cache(maxsize=None)
     def chunk_fn(num):
-        return jax.jit(jax.vmap(functools.partial(trainer.run, num_updates=num)))
+        return jax.jit(jax.vmap(lambda state, values: trainer_for(values).run(state, num_updates=num)))
 
-    done, chunks, resumed = 0, [], 0
+    done, chunks, resumed, wall_before = 0, [], 0, 0.0
     ckpt = os.path.join(checkpoint_dir, spec.key() + ".msgpack") if checkpoint_dir else None
     if ckpt and os.path.exists(ckpt):
         with open(ckpt, "rb") as f:
@@ -147,14 +211,15 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
             state = jax.device_put(state, sharding)
         done = resumed = int(saved["done"])
         chunks = [saved["metrics"]] if done else []
+        wall_before = float(saved.get("wall_s", 0.0))  # checkpoints older than this field: 0
 
-    steps_per_update = config.num_envs * config.episode_length * n
+    steps_per_update = env_steps_per_update(config) * n
     start = time.time()
     n_chunks = 0
     while done < spec.num_updates:
         num = min(spec.chunk_updates, spec.num_updates - done)
         t0 = time.time()
-        state, metrics = chunk_fn(num)(state)
+        state, metrics = chunk_fn(num)(state, floats)
         metrics = jax.tree.map(np.asarray, metrics)  # [n, num, num_envs]
         chunks.append(metrics)
         done += num
@@ -162,7 +227,7 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
             merged = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
             chunks = [merged]
             payload = {"done": done, "state": serialization.to_state_dict(jax.tree.map(np.asarray, state)),
-                       "metrics": merged}
+                       "metrics": merged, "wall_s": wall_before + time.time() - start}
             atomic_write_bytes(ckpt, serialization.msgpack_serialize(payload))
         if progress:
             progress(done, spec.num_updates, num * steps_per_update / max(time.time() - t0, 1e-9))
@@ -173,8 +238,8 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
             raise SweepStopped(f"{spec.method}/{spec.scenario}: stopped after {done} updates (checkpointed)")
 
     merged = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
-    shape = (len(spec.seeds), len(spec.sigmas))
+    shape = spec.batch_shape
     metrics = {k: v.reshape(shape + v.shape[1:]) for k, v in merged.items()}
     params = jax.tree.map(lambda x: np.asarray(x).reshape(shape + x.shape[1:]), state.params)
-    return SweepResult(spec, metrics, params, time.time() - start,
+    return SweepResult(spec, metrics, params, wall_before + time.time() - start,
                        (spec.num_updates - resumed) * steps_per_update, resumed)

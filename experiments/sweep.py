@@ -1,0 +1,362 @@
+"""Train any grid of methods x scenarios x seeds x sigmas x hyperparameters: `python -m experiments.sweep`.
+
+    python -m experiments.sweep --methods htron reinforce --scenarios goal terrain --seeds 0-19 \\
+        --sigmas 0.1 0.25 0.5 --algo learning_rate=1e-3,3e-3,1e-2 grad_clip=1 --updates 120
+    python -m experiments.sweep --methods ppo --env 'goal_xy=8,4;0,0' start_yaw=0,None --seeds 0,3,7
+
+Seeds: ranges and lists (0-19, 0,3,7, 100-105). --algo takes any field of the methods' configs
+(a field only some methods have applies to those), --env any NavConfig field (backend defaults
+to c). A comma list is a grid axis; tuple-valued fields (goal_xy, start_xy, goal_distance_range,
+hidden_sizes) separate values with ';' (quote it) or '/' and components with ','.
+
+One jitted program per (method, scenario, static cell) vmaps seeds x sigmas x every float
+hyperparameter of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every
+--env field make one program per value (a cell). Programs run --jobs at a time in threads and
+checkpoint every --chunk updates: rerun the same command to resume a killed sweep. Writes to
+--out: episodes.csv (one row per training episode, a column per axis, then every episode
+metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and manifest.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import hashlib
+import io
+import itertools
+import os
+import re
+import shlex
+import sys
+import threading
+import time
+
+import numpy as np
+
+from envs.config import SCENARIOS
+from experiments import grid as g
+from experiments.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
+                                episodes_per_update, float_leaves, run_sweep)
+
+DEFAULT_ENV = {"backend": "c"}  # the C engine: the fast CPU path the reproduction uses
+LAST = 20  # summary: mean return of the last LAST training episodes of each seed
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """One compiled program: a RunSpec and the static axis values that made it."""
+
+    spec: RunSpec
+    static: tuple  # ((field, value), ...) of the --algo/--env axes fixed in this cell
+    episodes_per_update: int
+
+    @property
+    def label(self):
+        return "/".join([self.spec.method, self.spec.scenario, *(f"{k}={g.format_value(v)}" for k, v in self.static)])
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    methods: tuple
+    scenarios: tuple
+    seeds: tuple
+    sigmas: tuple
+    algo: tuple  # ((field, values), ...)
+    env: tuple
+    updates: int
+    chunk: int
+
+    @property
+    def axes(self):
+        return ["method", "scenario", "seed", "sigma", *(k for k, _ in self.algo), *(k for k, _ in self.env)]
+
+
+def _unique(values, option, valid=None):
+    if not values:
+        raise ValueError(f"{option}: empty grid, give at least one value")
+    for v in values:
+        if valid is not None and v not in valid:
+            raise ValueError(f"{option}: unknown {v!r}; valid: {list(valid)}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{option}: a value is given more than once in {list(values)}")
+    return tuple(values)
+
+
+def parse_grid(args) -> Grid:
+    """The validated grid of parsed command-line args; ValueError names any bad value."""
+    from htron_jax.train import make_config
+    from envs.config import NavConfig
+
+    methods = _unique([m for t in args.methods for m in t.split(",") if m], "--methods")
+    defaults = {}
+    for m in methods:
+        try:
+            defaults[m] = make_config(m)
+        except ValueError as e:
+            raise ValueError(f"--methods: {e}") from None
+    scenarios = _unique([s for t in args.scenarios for s in t.split(",") if s], "--scenarios", SCENARIOS)
+    algo_fields = {k: v for c in defaults.values() for k, v in g.field_types(c).items() if k not in RUNNER_SET_ALGO_FIELDS}
+    env_fields = {k: v for k, v in g.field_types(NavConfig).items() if k != "scenario"}
+    algo = g.parse_assignments(args.algo, algo_fields, "--algo")
+    env = g.parse_assignments(args.env, env_fields, "--env")
+    clash = sorted({k for k, _ in algo} & {k for k, _ in env})
+    if clash:
+        raise ValueError(f"duplicate axes {clash} in both --algo and --env")
+    for option in ("updates", "chunk"):
+        v = getattr(args, option)
+        if v is None or v < 1:
+            raise ValueError(f"--{option} must be a positive integer, got {v}")
+    return Grid(methods, scenarios, g.parse_seeds(args.seeds), g.parse_floats(args.sigmas, "--sigmas"),
+                algo, env, args.updates, args.chunk)
+
+
+def make_cells(grid: Grid) -> list:
+    """One validated Cell per (method, scenario, static values); float --algo axes are vmapped."""
+    from htron_jax.train import make_config
+    from envs.config import NavConfig
+
+    cells = []
+    for method in grid.methods:
+        default = make_config(method)
+        fields, leaves = {f.name for f in dataclasses.fields(default)}, float_leaves(default)
+        mine = [(k, v) for k, v in grid.algo if k in fields]  # a field other methods lack: not an axis here
+        floats = tuple((k, v) for k, v in mine if k in leaves)
+        static = [(k, v) for k, v in mine if k not in leaves]
+        for scenario in grid.scenarios:
+            for values in itertools.product(*(v for _, v in static + list(grid.env))):
+                fixed = tuple(zip((k for k, _ in static + list(grid.env)), values))
+                algo_over, env_fixed = fixed[:len(static)], fixed[len(static):]
+                env_over = {**DEFAULT_ENV, **dict(env_fixed)}
+                spec = RunSpec(method, scenario, grid.seeds, grid.sigmas, grid.updates, grid.chunk,
+                               tuple(env_over.items()), algo_over, floats)
+                cell = Cell(spec, fixed, 0)
+                try:
+                    nav = NavConfig(scenario=scenario, **env_over).validate()
+                    config = algo_config(method, nav.episode_length, grid.updates, dict(algo_over))
+                    check_float_grid(config, floats)
+                    spec.validate()
+                except ValueError as e:
+                    raise ValueError(f"{cell.label}: {e}") from None
+                cells.append(dataclasses.replace(cell, episodes_per_update=episodes_per_update(config)))
+    return cells
+
+
+def default_out(grid: Grid) -> str:
+    s = grid.seeds
+    seeds = f"{s[0]}-{s[-1]}" if s == tuple(range(s[0], s[-1] + 1)) and len(s) > 1 else "+".join(map(str, s))
+    parts = ["+".join(grid.methods), "+".join(grid.scenarios), f"s{seeds}",
+             "sig" + "+".join(f"{x:g}" for x in grid.sigmas), f"u{grid.updates}",
+             *(f"{k}={'+'.join(g.format_value(v) for v in vals)}" for k, vals in grid.algo + grid.env)]
+    name = re.sub(r"[^A-Za-z0-9._=+-]", "_", "_".join(parts))
+    if len(name) > 120:
+        name = name[:100] + "_" + hashlib.sha1(name.encode()).hexdigest()[:8]
+    return os.path.join("results", "sweeps", name)
+
+
+def run_all(cells, checkpoint_dir, jobs: int):
+    """Run (or resume) every cell, `jobs` programs at once in threads, under one tqdm bar.
+    Each C physics pool gets cpu_count // jobs threads; results do not depend on `jobs`."""
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+
+    from tqdm import tqdm
+
+    physics_threads = max(1, (os.cpu_count() or 1) // jobs)
+    per_update = [len(c.spec.runs()) * c.episodes_per_update for c in cells]
+    bar = tqdm(total=sum(c.spec.num_updates * k for c, k in zip(cells, per_update)), unit="ep",
+               dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
+    lock, stop, running, rates = threading.Lock(), threading.Event(), [], {}
+
+    def one(i):
+        cell, name, seen = cells[i], cells[i].label, {"done": 0}
+
+        def cb(done, total, steps_per_s):
+            with lock:
+                bar.update((done - seen["done"]) * per_update[i])
+                seen["done"] = done
+                rates[name] = steps_per_s
+                bar.set_postfix(steps_s=f"{sum(rates.values()):,.0f}")
+
+        with lock:
+            running.append(name)
+            bar.set_description(" + ".join(running))
+        try:
+            result = run_sweep(cell.spec, checkpoint_dir, progress=cb, physics_threads=physics_threads,
+                               should_stop=stop.is_set)
+        finally:
+            with lock:
+                running.remove(name)
+                rates.pop(name, None)
+                bar.set_description(" + ".join(running))
+        with lock:
+            bar.update((cell.spec.num_updates - seen["done"]) * per_update[i])  # restored from a checkpoint
+        return result
+
+    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="sweep")
+    futures = [pool.submit(one, i) for i in range(len(cells))]
+    try:
+        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+        for f in done:
+            f.result()  # re-raise the first failure
+        return [f.result() for f in futures]
+    except BaseException:
+        stop.set()  # running programs stop after their current chunk (it is checkpointed)
+        for f in futures:
+            f.cancel()
+        raise
+    finally:
+        pool.shutdown(wait=True)
+        bar.close()
+
+
+def run_axes(grid: Grid, cell: Cell):
+    """(batch index, {axis: value}) for every run of a cell, in the order of spec.batch_shape."""
+    spec, fixed = cell.spec, dict(cell.static)
+    for index, run in zip(np.ndindex(*spec.batch_shape), spec.runs()):
+        values = {**fixed, **dict(zip((k for k, _ in spec.float_grid), run[2:]))}
+        axes = {"method": spec.method, "scenario": spec.scenario, "seed": run[0], "sigma": run[1]}
+        axes.update({k: g.format_value(values[k]) if k in values else "" for k in grid.axes[4:]})
+        yield index, axes
+
+
+def per_episode_csv(grid, cells, metrics_of, episode_column: str) -> str:
+    """One row per episode of every run: the axes, the episode number, then every metric, sorted."""
+    keys = sorted({k for m in metrics_of for k in m})
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow([*grid.axes, episode_column, *keys])
+    for cell, metrics in zip(cells, metrics_of):
+        for index, axes in run_axes(grid, cell):
+            per = {k: metrics[k][index].reshape(-1) for k in keys if k in metrics}
+            for e in range(len(per["return"])):
+                w.writerow([*axes.values(), e + 1, *(f"{per[k][e]:.6g}" if k in per else "" for k in keys)])
+    return buf.getvalue()
+
+
+def summary_rows(grid, cells, results, evals=None):
+    """Per (cell, sigma, float values): mean and 95% CI over seeds of the last-LAST-episode return,
+    the fractions of training episodes reaching the halfway bump and the goal."""
+    from experiments.reproduce import mean_ci95
+
+    rows = []
+    for c, (cell, r) in enumerate(zip(cells, results)):
+        groups = {}
+        for index, axes in run_axes(grid, cell):
+            groups.setdefault(index[1:], ({k: v for k, v in axes.items() if k != "seed"}, []))[1].append(index)
+        for _, (axes, indices) in groups.items():
+            episodes = lambda k, m=r.metrics: np.stack([m[k][i].reshape(-1) for i in indices])  # noqa: E731
+            ret = episodes("return")
+            mean, half = mean_ci95(ret[:, -LAST:].mean(1)[:, None])
+            row = dict(**axes, n_seeds=len(indices), episodes=ret.shape[1],
+                       final_return_mean=float(mean[0]), final_return_ci95=float(half[0]),
+                       frac_reached_halfway=float(np.mean(episodes("reached_halfway") > 0)),
+                       frac_reached_goal=float(np.mean(episodes("reached_goal") > 0)))
+            if evals:
+                ev = lambda k, m=evals[c]: np.stack([m[k][i] for i in indices])  # noqa: E731
+                row.update(eval_return_mean=float(ev("return").mean()),
+                           eval_frac_reached_halfway=float(np.mean(ev("reached_halfway") > 0)),
+                           eval_frac_reached_goal=float(np.mean(ev("reached_goal") > 0)))
+            rows.append(dict(**row, train_wall_s=round(r.wall_time_s, 1)))
+    return rows
+
+
+def evaluate(cell: Cell, result, num_episodes: int) -> dict:
+    """Metrics [*batch_shape, num_episodes] of each trained policy's mean action (rng 10000 + seed)."""
+    import jax
+    import jax.numpy as jnp
+
+    from htron_jax.train import make_evaluate
+
+    env, config, trainer = build(cell.spec)
+    shape, runs = cell.spec.batch_shape, cell.spec.runs()
+    params = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[len(shape):]), result.params["policy"])
+    rngs = jnp.stack([jax.random.PRNGKey(10_000 + run[0]) for run in runs])
+    names = [k for k, _ in cell.spec.float_grid]
+    bounds = jnp.asarray([dict(zip(names, run[2:])).get("action_bound", config.action_bound) for run in runs])
+
+    def one(policy, rng, bound):
+        return make_evaluate(env, trainer.policy_network, bound, num_episodes, env.config.episode_length)(policy, rng)
+
+    out = jax.jit(jax.vmap(one))(params, rngs, bounds)
+    return {k: np.asarray(v).reshape(shape + (num_episodes,)) for k, v in out.items()}
+
+
+def write_rows_csv(rows, path):
+    from experiments.provenance import atomic_write_text
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def parser():
+    from experiments.reproduce import default_jobs
+
+    p = argparse.ArgumentParser(prog="python -m experiments.sweep", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--methods", nargs="*", default=["htron"], help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy")
+    p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS))
+    p.add_argument("--seeds", nargs="*", default=["0-5"], help="ranges and lists: 0-19, 0,3,7 (default 0-5)")
+    p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
+    p.add_argument("--algo", nargs="*", default=[], metavar="FIELD=V[,V...]", help="algorithm config fields")
+    p.add_argument("--env", nargs="*", default=[], metavar="FIELD=V[,V...]", help="NavConfig fields")
+    p.add_argument("--updates", type=int, default=120, help="policy updates (= training episodes at 1 per update)")
+    p.add_argument("--chunk", type=int, default=10, help="updates between checkpoints (default 10)")
+    p.add_argument("--out", default=None, help="results folder (default results/sweeps/<name from the grid>)")
+    p.add_argument("--checkpoints", default=None,
+                   help="checkpoint folder (default OUT/checkpoints; results/checkpoints shares the reproduction's)")
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="programs run at once (default min(4, CPUs))")
+    p.add_argument("--eval-episodes", type=int, default=0, help="also evaluate each policy's mean action")
+    return p
+
+
+def main(argv=None):
+    from experiments.provenance import atomic_write_json, atomic_write_text, manifest
+
+    t0 = time.time()
+    p = parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = p.parse_args(argv)
+    try:
+        grid = parse_grid(args)
+        cells = make_cells(grid)
+        for option in ("jobs", "eval_episodes"):
+            if getattr(args, option) < (1 if option == "jobs" else 0):
+                raise ValueError(f"--{option.replace('_', '-')} must be >= {1 if option == 'jobs' else 0}, "
+                                 f"got {getattr(args, option)}")
+    except ValueError as e:
+        p.error(str(e))
+    out = args.out or default_out(grid)
+    jobs = min(args.jobs, len(cells))
+    results = run_all(cells, args.checkpoints or os.path.join(out, "checkpoints"), jobs)
+    atomic_write_text(os.path.join(out, "episodes.csv"),
+                      per_episode_csv(grid, cells, [r.metrics for r in results], "episode"))
+    outputs = ["episodes.csv", "summary.csv"]
+    evals = None
+    if args.eval_episodes:
+        evals = [evaluate(c, r, args.eval_episodes) for c, r in zip(cells, results)]
+        atomic_write_text(os.path.join(out, "eval.csv"), per_episode_csv(grid, cells, evals, "eval_episode"))
+        outputs.append("eval.csv")
+    rows = summary_rows(grid, cells, results, evals)
+    write_rows_csv(rows, os.path.join(out, "summary.csv"))
+    fmt = {k: [g.format_value(x) for x in v] for k, v in grid.algo + grid.env}
+    atomic_write_json(os.path.join(out, "manifest.json"), manifest(
+        config={"methods": grid.methods, "scenarios": grid.scenarios, "sigmas": grid.sigmas,
+                "algo_axes": {k: fmt[k] for k, _ in grid.algo}, "env_axes": {k: fmt[k] for k, _ in grid.env},
+                "default_env": DEFAULT_ENV, "num_updates": grid.updates, "chunk_updates": grid.chunk,
+                "jobs": jobs, "eval_episodes": args.eval_episodes, "summary_last_episodes": LAST,
+                "programs": len(cells), "run_keys": {c.label: r.spec.key() for c, r in zip(cells, results)},
+                "specs": {c.label: c.spec.as_dict() for c in cells}},
+        seeds=grid.seeds, wall_time_s=time.time() - t0,
+        train_wall_time_s={c.label: round(r.wall_time_s, 2) for c, r in zip(cells, results)},
+        resumed_updates={c.label: r.resumed_from for c, r in zip(cells, results)}, outputs=outputs,
+        shell_command=shlex.join(["python", "-m", "experiments.sweep", *argv])))
+    print(f"wrote {out}/ ({len(cells)} programs, {sum(len(c.spec.runs()) for c in cells)} runs) "
+          f"in {time.time() - t0:.0f} s")
+    return out
+
+
+if __name__ == "__main__":
+    main()
