@@ -139,7 +139,7 @@ def parse_value(text: str, tp, default, where: str):
             element = types[0]
             return tuple(parse_value(p, element, None, where) for p in parts)
     except ValueError:
-        name = getattr(inner, "__name__", str(inner))
+        name = "tuple" if is_tuple_field(inner) else getattr(inner, "__name__", str(inner))
         raise ValueError(f"{where}: {text!r} is not a valid {name}"
                          + (" (or None)" if optional else "")
                          + (f" (expected {len(_tuple_element_types(inner, default))} comma-separated numbers)"

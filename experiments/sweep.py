@@ -34,10 +34,11 @@ import time
 
 import numpy as np
 
-from envs.config import SCENARIOS
+from envs.config import SCENARIOS, NavConfig
 from experiments import grid as g
 from experiments.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
                                 episodes_per_update, float_leaves, run_sweep)
+from htron_jax.train import make_config
 
 DEFAULT_ENV = {"backend": "c"}  # the C engine: the fast CPU path the reproduction uses
 LAST = 20  # summary: mean return of the last LAST training episodes of each seed
@@ -85,9 +86,6 @@ def _unique(values, option, valid=None):
 
 def parse_grid(args) -> Grid:
     """The validated grid of parsed command-line args; ValueError names any bad value."""
-    from htron_jax.train import make_config
-    from envs.config import NavConfig
-
     methods = _unique([m for t in args.methods for m in t.split(",") if m], "--methods")
     defaults = {}
     for m in methods:
@@ -113,9 +111,6 @@ def parse_grid(args) -> Grid:
 
 def make_cells(grid: Grid) -> list:
     """One validated Cell per (method, scenario, static values); float --algo axes are vmapped."""
-    from htron_jax.train import make_config
-    from envs.config import NavConfig
-
     cells = []
     for method in grid.methods:
         default = make_config(method)
@@ -281,16 +276,6 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
     return {k: np.asarray(v).reshape(shape + (num_episodes,)) for k, v in out.items()}
 
 
-def write_rows_csv(rows, path):
-    from experiments.provenance import atomic_write_text
-
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
-
-
 def parser():
     from experiments.reproduce import default_jobs
 
@@ -314,6 +299,7 @@ def parser():
 
 def main(argv=None):
     from experiments.provenance import atomic_write_json, atomic_write_text, manifest
+    from experiments.reproduce import write_rows_csv
 
     t0 = time.time()
     p = parser()
@@ -322,10 +308,8 @@ def main(argv=None):
     try:
         grid = parse_grid(args)
         cells = make_cells(grid)
-        for option in ("jobs", "eval_episodes"):
-            if getattr(args, option) < (1 if option == "jobs" else 0):
-                raise ValueError(f"--{option.replace('_', '-')} must be >= {1 if option == 'jobs' else 0}, "
-                                 f"got {getattr(args, option)}")
+        if args.jobs < 1 or args.eval_episodes < 0:
+            raise ValueError(f"--jobs must be >= 1 and --eval-episodes >= 0, got {args.jobs}, {args.eval_episodes}")
     except ValueError as e:
         p.error(str(e))
     out = args.out or default_out(grid)

@@ -1,0 +1,191 @@
+"""The sweep CLI (experiments.sweep): grid parsing, clear errors, float hyperparameters vmapped in
+one program, resume after a stop, cumulative wall time, and one CSV row per training episode.
+
+Tiny: 20-step episodes with the C physics, started 3 m from the goal and facing it (so the
+heading reward gives the learning rate something to change), 4 updates in chunks of 2, an
+8-unit policy. The shared sweep (2 seeds x 2 learning rates) is compiled once per module."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from experiments import grid as g
+from experiments import sweep
+from experiments.runner import RunSpec, code_fingerprint, run_sweep
+
+ARGV = ["--methods", "htron", "--scenarios", "goal", "--seeds", "0-1", "--sigmas", "0.25",
+        "--algo", "learning_rate=1e-3,1e-2", "hidden_sizes=8",
+        "--env", "episode_length=20", "start_xy=5,4", "start_yaw=0", "--updates", "4", "--chunk", "2", "--jobs", "1"]
+
+
+def cells_of(argv):
+    return sweep.make_cells(sweep.parse_grid(sweep.parser().parse_args(argv)))
+
+
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    """The ARGV grid trained once, uninterrupted, checkpointed: (spec, result, checkpoint dir)."""
+    (cell,) = cells_of(ARGV)
+    ckpt = tmp_path_factory.mktemp("ckpt")
+    return cell.spec, run_sweep(cell.spec, checkpoint_dir=str(ckpt)), ckpt
+
+
+# ---------------------------------------------------------------------------- grid parsing
+def test_seed_ranges_and_lists():
+    assert g.parse_seeds(["0-5"]) == (0, 1, 2, 3, 4, 5)
+    assert g.parse_seeds(["0,3,7"]) == (0, 3, 7)
+    assert g.parse_seeds(["100-102", "7"]) == (100, 101, 102, 7)
+    assert g.parse_seeds(["0-1,5"]) == (0, 1, 5)
+
+
+def test_values_parse_to_the_field_types():
+    from envs.config import NavConfig
+    from htron_jax.train import make_config
+
+    env, algo = g.field_types(NavConfig), g.field_types(make_config("htron"))
+    axes = dict(g.parse_assignments(
+        ["goal_xy=8,4;0,0", "start_xy=-10,-5/None", "start_yaw=0,None", "end_at_goal=true,no",
+         "n_trees=3", "goal_distance_range=10,20", "backend=c"], env, "--env"))
+    assert axes == {"goal_xy": ((8.0, 4.0), (0.0, 0.0)), "start_xy": ((-10.0, -5.0), None),
+                    "start_yaw": (0.0, None), "end_at_goal": (True, False), "n_trees": (3,),
+                    "goal_distance_range": ((10.0, 20.0),), "backend": ("c",)}
+    assert type(axes["n_trees"][0]) is int and type(axes["start_yaw"][0]) is float
+    axes = dict(g.parse_assignments(["learning_rate=1e-3,3e-3", "grad_clip=1", "hidden_sizes=8;8,8;()",
+                                     "distribution=gaussian,cauchy", "num_envs=2"], algo, "--algo"))
+    assert axes == {"learning_rate": (1e-3, 3e-3), "grad_clip": (1.0,), "hidden_sizes": ((8,), (8, 8), ()),
+                    "distribution": ("gaussian", "cauchy"), "num_envs": (2,)}
+    assert type(axes["grad_clip"][0]) is float and type(axes["hidden_sizes"][1][0]) is int
+
+
+def test_float_axes_are_vmapped_and_static_axes_make_cells():
+    cells = cells_of(["--methods", "htron", "ppo", "--seeds", "0-2", "--sigmas", "0.25,0.5",
+                      "--algo", "learning_rate=1e-3,1e-2", "clip_eps=0.1,0.2", "hidden_sizes=8;8,8",
+                      "--env", "episode_length=20,40"])
+    assert len(cells) == 8  # 2 methods x 2 hidden_sizes x 2 episode lengths; floats are vmapped
+    htron, ppo = cells[0].spec, cells[4].spec
+    assert htron.float_grid == (("learning_rate", (1e-3, 1e-2)),)  # clip_eps: PPO's only
+    assert ppo.float_grid == (("learning_rate", (1e-3, 1e-2)), ("clip_eps", (0.1, 0.2)))
+    assert ppo.batch_shape == (3, 2, 2, 2) and len(ppo.runs()) == 24
+    assert dict(htron.algo_overrides) == {"hidden_sizes": (8,)}
+    assert dict(htron.env_overrides) == {"backend": "c", "episode_length": 20}
+    assert cells[1].label == "htron/goal/hidden_sizes=8/episode_length=40"
+
+
+def test_a_spec_without_float_grid_keeps_its_checkpoint_key():
+    """Existing checkpoints stay valid: the key is today's formula when float_grid is empty."""
+    spec = RunSpec("htron", "goal", seeds=(0, 1), num_updates=30)
+    old = {"method": "htron", "scenario": "goal", "seeds": [0, 1], "sigmas": [0.25], "num_updates": 30,
+           "chunk_updates": 10, "env_overrides": {"backend": "c"}, "algo_overrides": {}, "code": code_fingerprint()}
+    digest = hashlib.sha256(json.dumps(old, sort_keys=True, default=str).encode()).hexdigest()[:12]
+    assert spec.key() == f"htron-goal-{digest}"
+    assert RunSpec("htron", "goal", float_grid=(("learning_rate", (1e-3,)),)).key() != RunSpec("htron", "goal").key()
+
+
+# ---------------------------------------------------------------------------- errors
+@pytest.mark.parametrize("argv, message", [
+    (["--methods", "htorn"], "--methods: method must be one of \\[.*'htron'.*got 'htorn'"),
+    (["--scenarios", "gaol"], "--scenarios: unknown 'gaol'; valid: \\['goal'"),
+    (["--algo", "learning_rat=1e-3"], "unknown field 'learning_rat'; valid: .*'learning_rate'"),
+    (["--env", "goal_yx=1,2"], "--env: unknown field 'goal_yx'; valid: .*'goal_xy'"),
+    (["--algo", "learning_rate=fast"], "--algo learning_rate: 'fast' is not a valid float"),
+    (["--env", "n_trees=2.5"], "--env n_trees: '2.5' is not a valid int"),
+    (["--env", "goal_xy=8,4,1"], "--env goal_xy: '8,4,1' is not a valid tuple.*2 comma-separated"),
+    (["--env", "end_at_goal=maybe"], "'maybe' is not a valid bool"),
+    (["--seeds"], "--seeds: empty grid"),
+    (["--seeds", "5-2"], "--seeds: '5-2' is not a seed or a range"),
+    (["--seeds", "0-3,2"], "--seeds: seed\\(s\\) \\[2\\] given more than once"),
+    (["--sigmas"], "--sigmas: empty grid"),
+    (["--sigmas", "-0.5"], "--sigmas: values must be positive finite numbers, got '-0.5'"),
+    (["--methods"], "--methods: empty grid"),
+    (["--algo", "learning_rate="], "--algo learning_rate: empty value"),
+    (["--algo", "learning_rate=1e-3,"], "--algo learning_rate: empty value"),
+    (["--algo", "gamma=0.9", "gamma=0.99"], "duplicate axis 'gamma'"),
+    (["--algo", "gamma=0.9,0.9"], "a value is given more than once"),
+    (["--algo", "gamma"], "'gamma' is not field=value"),
+    (["--algo", "num_updates=3"], "unknown field 'num_updates'"),  # --updates sets it
+    (["--updates", "0"], "--updates must be a positive integer, got 0"),
+    (["--chunk", "-1"], "--chunk must be a positive integer, got -1"),
+    (["--algo", "learning_rate=1e-3,-1"], "htron/goal: learning_rate must be a finite number > 0, got -1.0"),
+    (["--env", "episode_length=0"], "htron/goal/episode_length=0: NavConfig: episode_length must be a positive"),
+])
+def test_bad_input_names_the_bad_value(argv, message):
+    with pytest.raises(ValueError, match=message):
+        cells_of(argv)
+
+
+def test_cli_reports_errors_without_a_traceback(capsys):
+    with pytest.raises(SystemExit) as e:
+        sweep.main(["--env", "goal_xy=8;0,0"])
+    assert e.value.code == 2
+    assert "--env goal_xy: '8' is not a valid tuple" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- training
+def test_vmapped_learning_rates_equal_each_run_alone(shared):
+    """Learning rate is a traced config leaf: both values train in one program, and each matches
+    the program that trains it alone: bit-identical on CPU (measured); on an accelerator XLA may
+    order a batched reduction differently at another batch size, so there only allclose."""
+    import jax
+
+    spec, result, _ = shared
+    assert result.metrics["return"].shape == (2, 1, 2, 4, 1)  # [seed, sigma, learning rate, update, episode]
+    kernel = result.params["policy"]["params"]["out"]["kernel"]
+    assert not np.allclose(kernel[:, :, 0], kernel[:, :, 1])  # the learning rate changes the result
+    same = (np.testing.assert_array_equal if jax.default_backend() == "cpu"
+            else lambda a, b, err_msg: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6, err_msg=err_msg))
+    for k, lr in enumerate((1e-3, 1e-2)):
+        alone = run_sweep(dataclasses.replace(spec, float_grid=(("learning_rate", (lr,)),)))
+        for name in result.metrics:
+            same(alone.metrics[name][:, :, 0], result.metrics[name][:, :, k], err_msg=f"{name} lr={lr}")
+        same(alone.params["policy"]["params"]["out"]["kernel"][:, :, 0], kernel[:, :, k], err_msg=f"kernel lr={lr}")
+
+
+def test_resume_after_a_stop_is_identical_and_keeps_the_total_wall_time(tmp_path, shared):
+    from flax import serialization
+
+    from experiments.runner import SweepStopped
+
+    spec, uninterrupted, _ = shared
+    with pytest.raises(SweepStopped):
+        run_sweep(spec, checkpoint_dir=str(tmp_path), stop_after_chunks=1)
+    (ckpt,) = tmp_path.glob("*.msgpack")
+    first_wall = float(serialization.msgpack_restore(ckpt.read_bytes())["wall_s"])
+    assert first_wall > 0
+    resumed = run_sweep(spec, checkpoint_dir=str(tmp_path))
+    assert resumed.resumed_from == 2
+    for name in uninterrupted.metrics:
+        np.testing.assert_array_equal(resumed.metrics[name], uninterrupted.metrics[name], err_msg=name)
+    assert resumed.wall_time_s > first_wall  # the first process's time is counted, not lost
+
+
+def test_cli_writes_one_row_per_episode_and_resumed_runs_keep_their_wall_time(tmp_path, shared):
+    """The CLI with the fixture's grid restores its finished checkpoint (same key), so this also
+    checks the reproduction's old bug: a run restored from a checkpoint reported 0.0 s."""
+    spec, result, ckpt = shared
+    out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(ckpt)])
+    rows = list(csv.DictReader(open(f"{out}/episodes.csv")))
+    axes = ["method", "scenario", "seed", "sigma", "learning_rate", "hidden_sizes", "episode_length",
+            "start_xy", "start_yaw"]
+    assert list(rows[0])[:len(axes) + 1] == axes + ["episode"]
+    assert list(rows[0])[len(axes) + 1:] == sorted(result.metrics)
+    assert len(rows) == 2 * 1 * 2 * 4  # seeds x sigmas x learning rates x episodes
+    assert {(r["seed"], r["learning_rate"]) for r in rows} == {(s, lr) for s in "01" for lr in ("0.001", "0.01")}
+    row = next(r for r in rows if r["seed"] == "1" and r["learning_rate"] == "0.01" and r["episode"] == "3")
+    assert row["start_xy"] == "5,4" and row["hidden_sizes"] == "8"
+    assert float(row["return"]) == pytest.approx(float(result.metrics["return"][1, 0, 1, 2, 0]), rel=1e-5)
+    summary = list(csv.DictReader(open(f"{out}/summary.csv")))
+    assert len(summary) == 2 and {r["learning_rate"] for r in summary} == {"0.001", "0.01"}
+    assert {"final_return_mean", "final_return_ci95", "frac_reached_halfway", "frac_reached_goal"} <= set(summary[0])
+    manifest = json.load(open(f"{out}/manifest.json"))
+    for key in ("command", "git_commit", "config", "seeds", "packages", "device", "wall_time_s"):
+        assert key in manifest, key
+    (label,) = manifest["resumed_updates"]
+    assert manifest["resumed_updates"][label] == 4 and manifest["config"]["run_keys"][label] == spec.key()
+    assert manifest["train_wall_time_s"][label] == pytest.approx(result.wall_time_s, abs=1.0)
+    assert float(summary[0]["train_wall_s"]) > 0
