@@ -181,5 +181,5 @@ def format_value(value) -> str:
     if isinstance(value, tuple):
         return ",".join(format_value(v) for v in value)
     if isinstance(value, float):
-        return f"{value:g}"
+        return f"{value:.12g}"
     return str(value)

@@ -1,8 +1,8 @@
 """Seeds x sigmas (x float hyperparameters) of one (method, scenario) as ONE jitted, vmapped program.
 
-The flat batch of (seed, sigma, *float_grid values) tuples is vmapped (and sharded over `jax.devices()` when there
-are several); training runs in chunks of updates with a Python loop outside jit, so we can
-show progress and checkpoint after every chunk. A sweep killed at any point and restarted
+The flat batch of (seed, sigma, *float_grid values) tuples is vmapped (and sharded over
+`jax.devices()` when there are several); training runs in chunks of updates with a Python loop
+outside jit, so we can show progress and checkpoint after every chunk. A sweep killed at any point and restarted
 resumes from its last checkpoint and ends with results identical to an uninterrupted run:
 the rng lives in the train state, and a chunk is the same pure function either way.
 Float hyperparameters in `RunSpec.float_grid` are pytree leaves of the algorithm config: the
@@ -168,10 +168,12 @@ class SweepStopped(KeyboardInterrupt):
 def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None,
               stop_after_chunks: Optional[int] = None, physics_threads: Optional[int] = None,
               should_stop: Optional[Callable[[], bool]] = None) -> SweepResult:
-    """Train every (seed, sigma, *float_grid values) of `spec`; resume from `checkpoint_dir` when possible.
+    """Train every (seed, sigma, *float values) of `spec`; resume from `checkpoint_dir` when possible.
 
     `progress(done_updates, total_updates, env_steps_per_s)` is called after every chunk.
     `physics_threads` sets the C backend's rollout threads (results do not depend on it).
+    The checkpoint also carries the training time so far: `wall_time_s` is the total over every
+    process (a checkpoint written before that field counts as 0 s).
     `should_stop()` is polled after every chunk (how a sweep running in a worker thread is
     interrupted); `stop_after_chunks` exists for tests (a clean stand-in for being killed).
     Runs of different specs share no state, so several may run at once in threads: each is

@@ -75,6 +75,8 @@ def test_float_axes_are_vmapped_and_static_axes_make_cells():
     assert dict(htron.algo_overrides) == {"hidden_sizes": (8,)}
     assert dict(htron.env_overrides) == {"backend": "c", "episode_length": 20}
     assert cells[1].label == "htron/goal/hidden_sizes=8/episode_length=40"
+    grid = sweep.parse_grid(sweep.parser().parse_args(["--seeds", "0-19", "--env", "goal_xy=8,4;0,0"]))
+    assert sweep.default_out(grid) == "results/sweeps/htron_goal_s0-19_sig0.25_u120_goal_xy=8_4+0_0"
 
 
 def test_a_spec_without_float_grid_keeps_its_checkpoint_key():
@@ -189,3 +191,16 @@ def test_cli_writes_one_row_per_episode_and_resumed_runs_keep_their_wall_time(tm
     assert manifest["resumed_updates"][label] == 4 and manifest["config"]["run_keys"][label] == spec.key()
     assert manifest["train_wall_time_s"][label] == pytest.approx(result.wall_time_s, abs=1.0)
     assert float(summary[0]["train_wall_s"]) > 0
+
+
+def test_checkpoints_from_before_the_wall_time_field_still_restore(tmp_path, shared):
+    from flax import serialization
+
+    spec, result, ckpt = shared
+    (path,) = ckpt.glob("*.msgpack")
+    saved = serialization.msgpack_restore(path.read_bytes())
+    del saved["wall_s"]
+    (tmp_path / path.name).write_bytes(serialization.msgpack_serialize(saved))
+    restored = run_sweep(spec, checkpoint_dir=str(tmp_path))
+    assert restored.resumed_from == 4 and 0 <= restored.wall_time_s < result.wall_time_s
+    np.testing.assert_array_equal(restored.metrics["return"], result.metrics["return"])
