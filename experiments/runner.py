@@ -2,9 +2,9 @@
 
 The flat batch of (seed, sigma, *float_grid values) tuples is vmapped (and sharded over
 `jax.devices()` when there are several); training runs in chunks of updates with a Python loop
-outside jit, so we can show progress and checkpoint after every chunk. A sweep killed at any point and restarted
-resumes from its last checkpoint and ends with results identical to an uninterrupted run:
-the rng lives in the train state, and a chunk is the same pure function either way.
+outside jit, so we can show progress and checkpoint after every chunk. A sweep killed at any
+point and restarted resumes from its last checkpoint and ends with results identical to an
+uninterrupted run: the rng lives in the train state, and a chunk is the same pure function either way.
 Float hyperparameters in `RunSpec.float_grid` are pytree leaves of the algorithm config: the
 trainer is built inside the vmapped function from `config.replace(field=traced_value)`.
 """
