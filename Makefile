@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
+.PHONY: venv test test-all sweep bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
         reproduce-fig4 reproduce-table1 reproduce-all clean
 
 venv: $(STAMP)
@@ -20,6 +20,12 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(VPY) -m pytest -q tests
+
+# Any grid of methods x scenarios x seeds x sigmas x config fields, e.g.
+#   make sweep ARGS="--methods htron reinforce --seeds 0-19 --algo learning_rate=1e-3,1e-2"
+# (tuple values: ARGS="--env 'goal_xy=8,4;0,0'" or with '/' instead of ';')
+sweep: $(STAMP)
+	$(VPY) -m experiments.sweep $(ARGS)
 
 bench: bench-env bench-train bench-reproduce
 
