@@ -1,4 +1,6 @@
-"""Fixed-scale action distributions (Gaussian and Cauchy, Eq. 6) and the action projection.
+"""Fixed-scale action distributions (Gaussian and Cauchy, Eq. 6).
+
+The action projection onto ||a||_inf <= delta is env-side: `rollout.project_inf_norm`.
 
 Every policy in this package is `pi(a|s) = D(a; mean(s), sigma)` applied independently to each
 action dimension, where `mean(s)` is the policy network output and `sigma` is a FIXED scale
@@ -99,18 +101,3 @@ def get_distribution(name: str) -> Distribution:
     if name not in DISTRIBUTIONS:
         raise ValueError(f"distribution must be one of {sorted(DISTRIBUTIONS)}, got {name!r}")
     return DISTRIBUTIONS[name]
-
-
-# ----------------------------------------------------------------------------- projection
-
-
-def project_inf_norm(action, delta):
-    """Euclidean projection onto the ball ||a||_inf <= delta (Algorithm 1, step 2).
-
-    For the inf-norm ball the projection is an elementwise clip to [-delta, delta]. A NaN
-    coordinate has no nearest point, so it is mapped to 0 (the ball's centre) rather than
-    propagated into the simulator; +-inf clip to +-delta. The policy's log-prob is always taken
-    on the raw sample, before this projection: the projection belongs to the environment side.
-    """
-    action = jnp.where(jnp.isnan(action), 0.0, action)
-    return jnp.clip(action, -delta, delta)

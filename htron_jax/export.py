@@ -2,7 +2,7 @@
 
 For deployment (e.g. on the robot) the policy acts deterministically: the action is the
 network's mean, projected onto ||a||_inf <= delta exactly as during training
-(distributions.project_inf_norm: clip, NaN -> 0). Weights can be saved to / loaded from .npz.
+(rollout.project_inf_norm: clip, NaN -> 0). Weights can be saved to / loaded from .npz.
 """
 
 import numpy as np

@@ -1,10 +1,15 @@
-"""The one environment rollout every algorithm shares.
+"""The one environment rollout: learned methods, planners, evaluation and Fig. 4 all use it.
 
-Each policy update collects `num_envs` full episodes, each started from `env.reset` and run
-for a fixed `episode_length` steps in a `lax.scan` (Algorithm 1, step 2: "collect the
-trajectory"). Episodes that end early (`state.done == 1`) are frozen: the env state is kept as
-it was at the end (a `jnp.where` select) and every later step is marked invalid (`valid = 0`)
-with zero reward, so losses must weight steps by `valid`.
+A batch of episodes runs for a fixed `episode_length` steps in a `lax.scan` (Algorithm 1,
+step 2: "collect the trajectory"). The acting function sees the whole batched env state:
+
+    act(rng, state [n, ...]) -> (raw_action [n, a], log_prob [n], value [n])
+
+(`from_obs` lifts a policy of the observation, `from_planner` a deterministic per-state
+planner). The raw action is projected onto ||a||_inf <= action_bound before `env.step`.
+Episodes that end early (`state.done == 1`) are frozen: the env state is kept as it was at the
+end and every later step is marked invalid (`valid = 0`). Masking is a select, never a product,
+so a NaN from stepping an ended episode never reaches a reward, metric or record.
 
 Episode metrics follow Brax's convention (its wrappers sum `state.metrics` over steps):
   * every key of `state.metrics` is a per-step value, summed over the valid steps of an episode
@@ -14,17 +19,14 @@ Episode metrics follow Brax's convention (its wrappers sum `state.metrics` over 
 """
 
 import numbers
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 
-from htron_jax.distributions import project_inf_norm
-
-
 
 class Transition(NamedTuple):
-    """One time step of a batch of episodes; arrays are time-major [T, num_envs, ...]."""
+    """One time step of a batch of episodes; arrays are time-major [T, num_episodes, ...]."""
 
     obs: jax.Array  # observation the action was chosen from
     action: jax.Array  # raw policy sample, BEFORE projection (log_prob is of this)
@@ -35,14 +37,39 @@ class Transition(NamedTuple):
     log_prob: jax.Array  # log pi(action | obs) under the policy that acted
     value: jax.Array  # V(obs) from the value network, 0 for methods without one
     metrics: dict  # state.metrics of this step, 0 where not valid
+    record: Any = None  # record(state after the step; the frozen final state once ended); None without a hook
 
 
-# policy_fn(rng, obs [num_envs, obs_size]) -> (raw_action, log_prob [num_envs], value [num_envs])
-PolicyFn = Callable[[jax.Array, jax.Array], tuple]
+ActFn = Callable[[jax.Array, Any], tuple]  # act(rng, batched state) -> (raw_action, log_prob, value)
+RecordFn = Callable[[Any], Any]  # record(batched state) -> pytree of [n, ...] arrays
 
 
-def _freeze(ended, new_state, old_state):
-    """Keep old_state where the episode had already ended (ended: [num_envs])."""
+# Algorithm 1, step 2
+def project_inf_norm(action, action_bound):
+    """Euclidean projection onto the ball ||a||_inf <= action_bound.
+
+    For the inf-norm ball the projection is an elementwise clip. A NaN coordinate has no nearest
+    point, so it is mapped to 0 (the ball's centre) rather than propagated into the simulator;
+    +-inf clip to +-action_bound. The policy's log-prob is always taken on the raw sample, before
+    this projection: the projection belongs to the environment side.
+    """
+    action = jnp.where(jnp.isnan(action), 0.0, action)
+    return jnp.clip(action, -action_bound, action_bound)
+
+
+def where_valid(valid, tree):
+    """`tree` where the episode is running, 0 elsewhere (valid: [n]; a select: NaN-safe)."""
+
+    def select(x):
+        x = jnp.asarray(x)
+        mask = jnp.reshape(valid > 0, valid.shape + (1,) * (x.ndim - 1))
+        return jnp.where(mask, x, jnp.zeros((), x.dtype))
+
+    return jax.tree_util.tree_map(select, tree)
+
+
+def freeze_ended(ended, new_state, old_state):
+    """old_state where the episode had already ended (ended: [n] bool), new_state elsewhere."""
 
     def select(new, old):
         mask = jnp.reshape(ended, ended.shape + (1,) * (jnp.ndim(new) - 1))
@@ -51,31 +78,30 @@ def _freeze(ended, new_state, old_state):
     return jax.tree_util.tree_map(select, new_state, old_state)
 
 
-def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_length: int, action_bound):
-    """Run `num_envs` episodes of `episode_length` steps from `env.reset`.
-
-    The policy's raw sample is projected onto ||a||_inf <= action_bound before `env.step`.
-    Returns (Transition [episode_length, num_envs, ...], final env state [num_envs, ...]).
-    """
-    reset_rng, step_rng = jax.random.split(rng)
-    state = jax.vmap(env.reset)(jax.random.split(reset_rng, num_envs))
-    state = state.replace(
-        reward=jnp.asarray(state.reward, jnp.float32), done=jnp.asarray(state.done, jnp.float32)
+def _float_reward_done(state, num_episodes: int):
+    return state.replace(
+        reward=jnp.broadcast_to(jnp.asarray(state.reward, jnp.float32), (num_episodes,)),
+        done=jnp.broadcast_to(jnp.asarray(state.done, jnp.float32), (num_episodes,)),
     )
+
+
+def run_episodes(env, act: ActFn, rng, states, episode_length: int, action_bound=1.0,
+                 record: Optional[RecordFn] = None):
+    """Step a batch of env states [n, ...] for `episode_length` steps under `act`.
+
+    Returns (Transition [episode_length, n, ...], final env state [n, ...]); with a `record` hook,
+    `transitions.record` holds record(state after each step) stacked [episode_length, n, ...].
+    """
+    num_episodes = states.done.shape[0]
+    states = _float_reward_done(states, num_episodes)
 
     def step(state, rng):
         valid = 1.0 - state.done
-        raw_action, log_prob, value = policy_fn(rng, state.obs)
-        next_state = jax.vmap(env.step)(state, project_inf_norm(raw_action, action_bound))
-        next_state = next_state.replace(
-            reward=jnp.broadcast_to(jnp.asarray(next_state.reward, jnp.float32), (num_envs,)),
-            done=jnp.broadcast_to(jnp.asarray(next_state.done, jnp.float32), (num_envs,)),
-        )
-        truncation = jnp.asarray(next_state.info.get("truncation", jnp.zeros((num_envs,))), jnp.float32)
-
-        def masked(x):  # a select, not a product: a NaN from stepping an ended episode stays out
-            return jnp.where(valid > 0, jnp.asarray(x, jnp.float32), 0.0)
-
+        raw_action, log_prob, value = act(rng, state)
+        next_state = _float_reward_done(jax.vmap(env.step)(state, project_inf_norm(raw_action, action_bound)), num_episodes)
+        truncation = jnp.asarray(next_state.info.get("truncation", jnp.zeros((num_episodes,))), jnp.float32)
+        masked = lambda x: where_valid(valid, jnp.asarray(x, jnp.float32))  # noqa: E731
+        frozen = freeze_ended(state.done > 0, next_state, state)
         transition = Transition(
             obs=state.obs,
             action=raw_action,
@@ -86,15 +112,33 @@ def collect_episodes(env, policy_fn: PolicyFn, rng, num_envs: int, episode_lengt
             log_prob=log_prob,
             value=value,
             metrics={k: masked(v) for k, v in next_state.metrics.items()},
+            record=None if record is None else record(frozen),  # frozen: the last state, NaN-free
         )
-        return _freeze(state.done > 0, next_state, state), transition
+        return frozen, transition
 
-    final_state, transitions = jax.lax.scan(step, state, jax.random.split(step_rng, episode_length))
+    final_state, transitions = jax.lax.scan(step, states, jax.random.split(rng, episode_length))
     return transitions, final_state
 
 
-def episode_metrics(transitions: Transition, final_state) -> dict:
-    """Per-episode metrics [num_envs] following the contract in the module docstring."""
+def reset_episodes(env, rng, num_episodes: int):
+    """`num_episodes` fresh env states [n, ...], the i-th from `env.reset(split(rng, n)[i])`."""
+    return jax.vmap(env.reset)(jax.random.split(rng, num_episodes))
+
+
+def collect_episodes(env, act: ActFn, rng, num_episodes: int, episode_length: int, action_bound=1.0,
+                     record: Optional[RecordFn] = None):
+    """`num_episodes` episodes from `env.reset`, `episode_length` steps each (see run_episodes).
+
+    The rng is split (reset_rng, step_rng): the same rng gives every caller (any policy or
+    planner) the same layouts and obstacles. Returns (Transition, final env state).
+    """
+    reset_rng, step_rng = jax.random.split(rng)
+    states = reset_episodes(env, reset_rng, num_episodes)
+    return run_episodes(env, act, step_rng, states, episode_length, action_bound, record)
+
+
+def episode_metrics(transitions: Transition, final_state=None) -> dict:
+    """Per-episode metrics [num_episodes] following the contract in the module docstring."""
     del final_state  # kept in the signature: callers pass it; every metric is a per-step sum
     metrics = {k: v.sum(axis=0) for k, v in transitions.metrics.items()}
     metrics["return"] = transitions.reward.sum(axis=0)
@@ -102,10 +146,41 @@ def episode_metrics(transitions: Transition, final_state) -> dict:
     return metrics
 
 
-def make_policy_fn(policy_network, distribution, policy_params, sigma, value_network=None, value_params=None):
-    """The acting function the rollout calls: sample a ~ D(mean(s), sigma), its log-prob, V(s)."""
+# ----------------------------------------------------------------------------- acting functions
 
-    def policy_fn(rng, obs):
+
+def from_obs(policy_fn) -> ActFn:
+    """Lift `policy_fn(rng, obs [n, obs_size]) -> (raw_action, log_prob, value)` to an ActFn."""
+    return lambda rng, state: policy_fn(rng, state.obs)
+
+
+def from_planner(planner_act) -> ActFn:
+    """Lift a deterministic `planner_act(state) -> action` on ONE unbatched state to an ActFn."""
+
+    def act(rng, state):
+        del rng
+        no_log_prob = jnp.zeros(state.done.shape)  # a deterministic planner has no log-prob or value
+        return jax.vmap(planner_act)(state), no_log_prob, no_log_prob
+
+    return act
+
+
+def from_action_fn(action_fn) -> ActFn:
+    """Lift a deterministic `action_fn(obs [n, obs_size]) -> action [n, a]` to an ActFn."""
+
+    def act(rng, state):
+        del rng
+        no_value = jnp.zeros(state.obs.shape[:-1])
+        return action_fn(state.obs), no_value, no_value
+
+    return act
+
+
+def make_policy_fn(policy_network, distribution, policy_params, sigma, value_network=None, value_params=None) -> ActFn:
+    """The ActFn of a learned policy: sample a ~ D(mean(s), sigma), its log-prob, and V(s)."""
+
+    def act(rng, state):
+        obs = state.obs
         mean = policy_network.apply(policy_params, obs)
         action = distribution.sample(rng, mean, sigma)
         log_prob = distribution.log_prob(action, mean, sigma)
@@ -115,7 +190,29 @@ def make_policy_fn(policy_network, distribution, policy_params, sigma, value_net
             value = value_network.apply(value_params, obs)[..., 0]
         return action, log_prob, value
 
-    return policy_fn
+    return act
+
+
+# ----------------------------------------------------------------------------- Fig. 4
+
+
+def xy_of(state):
+    """The robot's (x, y) in the HTRON envs (the first two generalised coordinates)."""
+    return state.pipeline_state.qpos[..., :2]
+
+
+def trajectories(env, act: ActFn, rng, num_episodes: int, episode_length: int, action_bound=1.0, states=None):
+    """(xy [T, n, 2] after each step, valid [T, n]) of episodes under `act` (Fig. 4's paths).
+
+    The path of episode i is `xy[valid[:, i] > 0, i]`. Episodes start from `states` when given
+    (e.g. `jax.tree.map(lambda x: x[None], env.reset(rng))` for the episode of `env.reset(rng)`),
+    else from `collect_episodes`' resets of `rng`.
+    """
+    reset_rng, step_rng = jax.random.split(rng)  # as collect_episodes
+    if states is None:
+        states = reset_episodes(env, reset_rng, num_episodes)
+    transitions, _ = run_episodes(env, act, step_rng, states, episode_length, action_bound, record=xy_of)
+    return transitions.record, transitions.valid
 
 
 def check_env(env):

@@ -1,25 +1,29 @@
 """Training API shared by every algorithm, and the registry of methods by name.
 
-    trainer = make_trainer(env, make_config('htron', num_updates=100))
+    trainer = make_trainer(env, make_config('htron', num_updates=100))   # episode length: the env's
     state = trainer.init(rng, sigma)                         # pure
     state, metrics = trainer.run(state, num_updates=10)      # pure; num_updates is static
 
     train = make_train(env, config)                          # train(rng, sigma) -> (params, metrics)
     params, metrics = jax.jit(jax.vmap(jax.vmap(train, (None, 0)), (0, None)))(seeds, sigmas)
 
-`metrics` is a dict of arrays shaped [num_updates, num_envs] (with any vmapped axes in front):
-the episode metrics of rollout.episode_metrics, plus `train/*` diagnostics of the update,
-which are per-update scalars repeated over num_envs so every array has the same shape.
+`metrics` is a dict of arrays shaped [num_updates, episodes_per_update] (with any vmapped axes
+in front): the episode metrics of rollout.episode_metrics, plus `train/*` diagnostics of the
+update, which are per-update scalars repeated over the episodes so every array has one shape.
+
+The rollout length has one source: the env's `episode_length` (`env.episode_length` or
+`env.config.episode_length`, as the HTRON envs define it); for an env without one (e.g. a plain
+Brax env) pass `make_trainer(env, config, episode_length=N)`.
 """
 
 import dataclasses
 from typing import Any, Callable, NamedTuple
 
 import jax
-import jax.numpy as jnp
 
 from htron_jax import htron, ppo, reinforce, trpo
-from htron_jax.rollout import collect_episodes, episode_metrics
+from htron_jax.config import resolve_episode_length
+from htron_jax.rollout import collect_episodes, episode_metrics, from_action_fn
 from htron_jax.train_state import TrainState
 
 DEFAULT_SIGMA = 0.25  # the paper trains every method with sigma = 0.25 (Fig. 2), 0.5 in Fig. 3
@@ -42,6 +46,9 @@ def make_config(method: str, **overrides):
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
     config = METHODS[method][1]
     fields = {f.name for f in dataclasses.fields(config)}
+    if "episode_length" in overrides:
+        raise ValueError("episode_length is not a config field: the rollout length is the env's "
+                         "(env.config.episode_length), or make_trainer(env, config, episode_length=N)")
     unknown = sorted(set(overrides) - fields)
     if unknown:
         raise ValueError(f"unknown config field(s) {unknown} for method {method!r}; valid: {sorted(fields)}")
@@ -51,13 +58,18 @@ def make_config(method: str, **overrides):
 class Trainer(NamedTuple):
     init: Callable[..., TrainState]  # (rng, sigma) -> TrainState
     run: Callable[..., tuple]  # (train_state, num_updates) -> (train_state, metrics)
-    update: Callable[..., tuple]  # train_state -> (train_state, metrics of one update, [num_envs])
+    update: Callable[..., tuple]  # train_state -> (train_state, metrics of one update, [episodes_per_update])
     config: Any
     policy_network: Any  # flax module: obs -> action mean
+    episode_length: int  # steps per rollout episode (the env's)
+    algorithm: Any  # train_state.Algorithm: its act / rollout_rng / learn halves of `update`
 
 
-def make_trainer(env, config) -> Trainer:
+def make_trainer(env, config, episode_length=None) -> Trainer:
     """Build pure `init(rng, sigma)` and `run(train_state, num_updates)` for `config`'s algorithm.
+
+    The episode length is the env's; `episode_length` is needed only for an env that does not
+    define one, and must agree with it otherwise (config.resolve_episode_length).
 
     `run` is a lax.scan of `num_updates` policy updates (static: use functools.partial or
     jax.jit(..., static_argnums=1)). The rng is carried in the train state, so N updates in one
@@ -66,23 +78,24 @@ def make_trainer(env, config) -> Trainer:
     if type(config) not in _MODULE_BY_CONFIG:
         names = [c.__name__ for c in _MODULE_BY_CONFIG]
         raise ValueError(f"config must be one of {names}, got {type(config).__name__}")
-    algorithm = _MODULE_BY_CONFIG[type(config)].make_algorithm(env, config)
+    episode_length = resolve_episode_length(env, episode_length)
+    config.validate(episode_length)
+    algorithm = _MODULE_BY_CONFIG[type(config)].make_algorithm(env, config, episode_length)
 
     def run(train_state: TrainState, num_updates: int):
         return jax.lax.scan(lambda state, _: algorithm.update(state), train_state, None, length=num_updates)
 
-    return Trainer(
-        init=algorithm.init, run=run, update=algorithm.update, config=config, policy_network=algorithm.policy_network
-    )
+    return Trainer(init=algorithm.init, run=run, update=algorithm.update, config=config,
+                   policy_network=algorithm.policy_network, episode_length=episode_length, algorithm=algorithm)
 
 
-def make_train(env, config) -> Callable:
-    """train(rng, sigma=DEFAULT_SIGMA) -> (final params, metrics [config.num_updates, num_envs]).
+def make_train(env, config, episode_length=None) -> Callable:
+    """train(rng, sigma=DEFAULT_SIGMA) -> (final params, metrics [config.num_updates, episodes_per_update]).
 
     The whole run is one pure function: jax.jit(jax.vmap(train))(rngs, sigmas) trains many
     seeds (and sigmas) in one compiled program.
     """
-    trainer = make_trainer(env, config)
+    trainer = make_trainer(env, config, episode_length)
 
     def train(rng, sigma=DEFAULT_SIGMA):
         state, metrics = trainer.run(trainer.init(rng, sigma), config.num_updates)
@@ -97,12 +110,8 @@ def evaluate_action_fn(env, action_fn, rng, num_episodes: int, episode_length: i
     Runs the same rollout as training (actions projected onto ||a||_inf <= action_bound), so
     policies from other libraries (e.g. Brax PPO) are scored exactly like ours.
     """
-
-    def policy_fn(_, obs):
-        no_value = jnp.zeros(obs.shape[:-1])
-        return action_fn(obs), no_value, no_value
-
-    transitions, final_state = collect_episodes(env, policy_fn, rng, num_episodes, episode_length, action_bound)
+    transitions, final_state = collect_episodes(env, from_action_fn(action_fn), rng, num_episodes, episode_length,
+                                                action_bound)
     return episode_metrics(transitions, final_state)
 
 

@@ -1,10 +1,20 @@
-"""The training state every algorithm carries from one policy update to the next."""
+"""The training state every algorithm carries, and how an update is put together from its parts.
+
+Every update is the same two halves (Algorithm 1 steps 2 and 3, for every method):
+  1. roll `episodes_per_update` episodes out with the current policy (`act(train_state)`);
+  2. learn from them (`learn(train_state, transitions, final_env_state)`).
+`assemble_algorithm` writes that composition, the rng discipline and the metrics contract once;
+the methods supply `act` and a `learn_step`. Exposing the halves lets a caller step the
+episodes of several algorithms together and hand each its own transitions.
+"""
 
 from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 from flax import struct
+
+from htron_jax.rollout import collect_episodes, episode_metrics
 
 
 @struct.dataclass
@@ -22,11 +32,12 @@ class TrainState:
     update_step: jax.Array  # number of policy updates done so far (int32)
 
 
-def fresh_train_state(params, optimizer, sigma, rng) -> TrainState:
-    """The state before the first update: optimiser initialised on `params`, step 0."""
+def fresh_train_state(params, optimizer, sigma, rng, optimized=None) -> TrainState:
+    """The state before the first update: the optimiser initialised on `params` (or on
+    `params[optimized]` when it updates only that part, e.g. TRPO's 'value'), step 0."""
     return TrainState(
         params=params,
-        opt_state=optimizer.init(params),
+        opt_state=optimizer.init(params if optimized is None else params[optimized]),
         sigma=jnp.asarray(sigma, jnp.float32),
         rng=rng,
         update_step=jnp.zeros((), jnp.int32),
@@ -34,8 +45,45 @@ def fresh_train_state(params, optimizer, sigma, rng) -> TrainState:
 
 
 class Algorithm(NamedTuple):
-    """What each algorithm module builds from (env, config); train.py turns it into a Trainer."""
+    """What each algorithm module builds from (env, config, episode_length); train.py makes it a Trainer."""
 
     init: Callable  # (rng, sigma) -> TrainState
-    update: Callable  # TrainState -> (TrainState, metrics dict of [num_envs] arrays)
+    update: Callable  # TrainState -> (TrainState, metrics dict of [episodes_per_update] arrays)
     policy_network: Any  # flax module: obs -> action mean (for evaluation and export)
+    act: Callable  # TrainState -> rollout.ActFn of the current policy
+    rollout_rng: Callable  # TrainState -> the rng `update` gives collect_episodes
+    learn: Callable  # (TrainState, transitions, final_env_state) -> (TrainState, metrics)
+
+
+def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_update: int, episode_length: int,
+                       action_bound, learn_uses_rng: bool) -> Algorithm:
+    """An Algorithm whose update is rollout-then-learn.
+
+    learn_step(train_state, transitions, final_env_state, rng or None) -> (params, opt_state,
+    diagnostics); a diagnostic is a per-update scalar or a per-episode [episodes_per_update]
+    array, and is broadcast to [episodes_per_update] so every metric has one shape.
+    The update's rng splits into (next rng, rollout rng[, learn rng]).
+    """
+
+    def keys(state):
+        return jax.random.split(state.rng, 3 if learn_uses_rng else 2)
+
+    def rollout_rng(state):
+        return keys(state)[1]
+
+    def learn(state, transitions, final_env_state):
+        k = keys(state)
+        params, opt_state, diagnostics = learn_step(state, transitions, final_env_state, k[2] if learn_uses_rng else None)
+        metrics = episode_metrics(transitions, final_env_state)
+        metrics.update({name: jnp.broadcast_to(v, (episodes_per_update,)) for name, v in diagnostics.items()})
+        new_state = state.replace(params=params, opt_state=opt_state, rng=k[0], update_step=state.update_step + 1)
+        return new_state, metrics
+
+    def update(state):
+        transitions, final_env_state = collect_episodes(
+            env, act(state), rollout_rng(state), episodes_per_update, episode_length, action_bound
+        )
+        return learn(state, transitions, final_env_state)
+
+    return Algorithm(init=init, update=update, policy_network=policy_network, act=act, rollout_rng=rollout_rng,
+                     learn=learn)

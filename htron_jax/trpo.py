@@ -9,7 +9,8 @@ mean KL(pi_old || pi_theta) <= max_kl:
     fraction with KL <= max_kl and a surrogate improvement.
 Both loops have a fixed iteration count (all backtracking candidates are evaluated and one is
 selected with jnp.where), so vmapped seeds cost the same. The KL is closed form for both
-distributions. The value network (same torso) is fitted by Adam on the GAE targets.
+distributions. The value network (same torso) is fitted by Adam on the GAE targets; the rollout, value
+network and GAE are the shared skeleton (actor_critic.py).
 """
 
 import jax
@@ -18,56 +19,33 @@ import optax
 from flax import struct
 from jax.flatten_util import ravel_pytree
 
-from htron_jax import config_checks
-from htron_jax.advantages import generalized_advantages, masked_mean, masked_normalize
-from htron_jax.distributions import get_distribution
-from htron_jax.networks import DEFAULT_HIDDEN_SIZES, make_policy_network, make_value_network
-from htron_jax.rollout import check_env, collect_episodes, episode_metrics, make_policy_fn
+from htron_jax.actor_critic import ActorCriticConfig, Batch, PolicyUpdate, make_actor_critic, value_loss, value_of
+from htron_jax.advantages import masked_mean, masked_normalize
+from htron_jax.config import check_interval, check_non_negative, check_positive, check_positive_int
 from htron_jax.train_state import Algorithm, TrainState
 
 
-@struct.dataclass
-class TRPOConfig:
-    """TRPO hyperparameters (Spinning Up / Schulman et al. defaults; the paper gives none)."""
+class TRPOConfig(ActorCriticConfig):
+    """TRPO hyperparameters (Spinning Up / Schulman et al. defaults; the paper gives none).
 
-    learning_rate: float = 1e-3  # Adam step size of the VALUE network (the policy step is set by max_kl)
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
+    learning_rate is the Adam step size of the VALUE network (the policy step is set by max_kl).
+    """
+
     max_kl: float = 0.01  # trust region: mean KL(pi_old || pi_new) <= max_kl
     cg_damping: float = 0.1  # F + damping * I, keeps CG well conditioned
     backtrack_ratio: float = 0.8  # candidate step fractions 1, r, r^2, ...
-    action_bound: float = 1.0  # delta
-    adam_eps: float = 1e-8
-    num_envs: int = struct.field(pytree_node=False, default=1)
-    episode_length: int = struct.field(pytree_node=False, default=300)
-    num_updates: int = struct.field(pytree_node=False, default=100)
     cg_iters: int = struct.field(pytree_node=False, default=10)
     backtrack_iters: int = struct.field(pytree_node=False, default=10)
     value_steps: int = struct.field(pytree_node=False, default=20)  # full-batch Adam steps per update
-    hidden_sizes: tuple = struct.field(pytree_node=False, default=DEFAULT_HIDDEN_SIZES)
-    distribution: str = struct.field(pytree_node=False, default="gaussian")
 
-    def validate(self):
-        config_checks.check_common(self)
-        config_checks.check_interval("gae_lambda", self.gae_lambda, 0.0, 1.0, low_open=False, high_open=False)
-        config_checks.check_positive("max_kl", self.max_kl)
-        config_checks.check_non_negative("cg_damping", self.cg_damping)
-        config_checks.check_interval("backtrack_ratio", self.backtrack_ratio, 0.0, 1.0)
-        config_checks.check_positive("adam_eps", self.adam_eps)
-        config_checks.check_positive_int("cg_iters", self.cg_iters)
-        config_checks.check_positive_int("backtrack_iters", self.backtrack_iters)
-        config_checks.check_positive_int("value_steps", self.value_steps)
-        return self
-
-
-class PolicyBatch(struct.PyTreeNode):
-    """What a TRPO policy step needs from the rollout (arrays [batch, ...])."""
-
-    obs: jax.Array
-    action: jax.Array
-    old_log_prob: jax.Array
-    advantage: jax.Array
-    mask: jax.Array
+    def check_method_fields(self, episode_length):
+        super().check_method_fields(episode_length)
+        check_positive("max_kl", self.max_kl)
+        check_non_negative("cg_damping", self.cg_damping)
+        check_interval("backtrack_ratio", self.backtrack_ratio, 0.0, 1.0)
+        check_positive_int("cg_iters", self.cg_iters)
+        check_positive_int("backtrack_iters", self.backtrack_iters)
+        check_positive_int("value_steps", self.value_steps)
 
 
 def _tree_axpy(a, x, y):
@@ -75,7 +53,7 @@ def _tree_axpy(a, x, y):
     return jax.tree_util.tree_map(lambda xi, yi: a * xi + yi, x, y)
 
 
-def make_objectives(policy_apply, distribution, old_params, sigma, batch: PolicyBatch):
+def make_objectives(policy_apply, distribution, old_params, sigma, batch: Batch):
     """(surrogate, mean_kl) as functions of the policy parameters."""
     old_mean = jax.lax.stop_gradient(policy_apply(old_params, batch.obs))
 
@@ -129,7 +107,7 @@ def natural_gradient(mean_kl, params, grad, cg_iters: int, cg_damping):
     return unravel(conjugate_gradient(flat_fvp, flat_grad, cg_iters)), fisher_vector_product
 
 
-def trpo_step(policy_apply, distribution, params, sigma, batch: PolicyBatch, config: TRPOConfig):
+def trpo_step(policy_apply, distribution, params, sigma, batch: Batch, config: TRPOConfig):
     """One trust-region policy step; returns (new_params, diagnostics)."""
     surrogate, mean_kl = make_objectives(policy_apply, distribution, params, sigma, batch)
     surrogate_old, grad = jax.value_and_grad(surrogate)(params)
@@ -160,77 +138,32 @@ def trpo_step(policy_apply, distribution, params, sigma, batch: PolicyBatch, con
     return new_params, diagnostics
 
 
-def make_algorithm(env, config: TRPOConfig) -> Algorithm:
-    config.validate()
-    obs_size, action_size = check_env(env)
-    distribution = get_distribution(config.distribution)
-    policy = make_policy_network(action_size, config.hidden_sizes)
-    value = make_value_network(config.hidden_sizes)
-    num_envs, episode_length = config.num_envs, config.episode_length
-    batch_size = num_envs * episode_length
+def trpo_update(config: TRPOConfig, nets) -> PolicyUpdate:
+    """A trust-region policy step on the whole batch, then `value_steps` full-batch Adam steps on V."""
+    value_optimizer = optax.adam(config.learning_rate, eps=config.adam_eps)
 
-    def value_optimizer():
-        return optax.adam(config.learning_rate, eps=config.adam_eps)
-
-    def init(rng, sigma):
-        rng, policy_rng, value_rng = jax.random.split(rng, 3)
-        dummy_obs = jnp.zeros((1, obs_size))
-        params = {"policy": policy.init(policy_rng, dummy_obs), "value": value.init(value_rng, dummy_obs)}
-        return TrainState(
-            params=params,
-            opt_state=value_optimizer().init(params["value"]),
-            sigma=jnp.asarray(sigma, jnp.float32),
-            rng=rng,
-            update_step=jnp.zeros((), jnp.int32),
-        )
-
-    def update(state: TrainState):
-        rng, rollout_rng = jax.random.split(state.rng)
-        policy_fn = make_policy_fn(
-            policy, distribution, state.params["policy"], state.sigma, value, state.params["value"]
-        )
-        transitions, final_env_state = collect_episodes(
-            env, policy_fn, rollout_rng, num_envs, episode_length, config.action_bound
-        )
-        last_value = value.apply(state.params["value"], final_env_state.obs)[..., 0]
-        advantages, targets = generalized_advantages(transitions, last_value, config.gamma, config.gae_lambda)
-        flat = lambda x: x.reshape((batch_size,) + x.shape[2:])  # noqa: E731
-        mask = flat(transitions.valid)
-        batch = PolicyBatch(
-            obs=flat(transitions.obs),
-            action=flat(transitions.action),
-            old_log_prob=flat(transitions.log_prob),
-            advantage=masked_normalize(flat(advantages), mask),
-            mask=mask,
-        )
+    def step(state: TrainState, batch: Batch, rng):
+        del rng  # deterministic given the batch
+        policy_batch = batch.replace(advantage=masked_normalize(batch.advantage, batch.mask))
         policy_params, diagnostics = trpo_step(
-            policy.apply, distribution, state.params["policy"], state.sigma, batch, config
+            nets.policy.apply, nets.distribution, state.params["policy"], state.sigma, policy_batch, config
         )
-
-        value_targets = flat(targets)
-
-        def value_loss(value_params):
-            return 0.5 * masked_mean(jnp.square(value.apply(value_params, batch.obs)[..., 0] - value_targets), mask)
 
         def value_step(carry, _):
             value_params, opt_state = carry
-            loss, grads = jax.value_and_grad(value_loss)(value_params)
-            updates, opt_state = value_optimizer().update(grads, opt_state, value_params)
+            loss_of = lambda p: value_loss(value_of(nets.value, p, batch.obs), batch.target, batch.mask)  # noqa: E731
+            loss, grads = jax.value_and_grad(loss_of)(value_params)
+            updates, opt_state = value_optimizer.update(grads, opt_state, value_params)
             return (optax.apply_updates(value_params, updates), opt_state), loss
 
         (value_params, opt_state), value_losses = jax.lax.scan(
             value_step, (state.params["value"], state.opt_state), None, length=config.value_steps
         )
         diagnostics["train/value_loss"] = value_losses[-1]
+        return {"policy": policy_params, "value": value_params}, opt_state, diagnostics
 
-        metrics = episode_metrics(transitions, final_env_state)
-        metrics.update({k: jnp.full((num_envs,), v) for k, v in diagnostics.items()})
-        new_state = state.replace(
-            params={"policy": policy_params, "value": value_params},
-            opt_state=opt_state,
-            rng=rng,
-            update_step=state.update_step + 1,
-        )
-        return new_state, metrics
+    return PolicyUpdate(optimizer=value_optimizer, step=step, uses_rng=False, optimized="value")
 
-    return Algorithm(init=init, update=update, policy_network=policy)
+
+def make_algorithm(env, config: TRPOConfig, episode_length: int) -> Algorithm:
+    return make_actor_critic(env, config, episode_length, lambda nets, batch_size: trpo_update(config, nets))

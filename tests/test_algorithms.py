@@ -24,10 +24,12 @@ from htron_jax import (
 )
 from htron_jax.rollout import make_policy_fn
 
+TINY_LENGTH = 5  # episode length of the tiny runs (the toy envs define none, so it is passed)
+
 
 def tiny_config(method, **overrides):
     """A config small enough to compile and run in a few seconds."""
-    sizes = dict(num_envs=1 if method == "htron" else 2, episode_length=5, num_updates=4, hidden_sizes=(8,))
+    sizes = dict(episodes_per_update=1 if method == "htron" else 2, num_updates=4, hidden_sizes=(8,))
     if method.startswith("ppo"):
         sizes.update(num_minibatches=2, update_epochs=2)
     if method.startswith("trpo"):
@@ -67,6 +69,46 @@ def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
     np.testing.assert_allclose(transitions.log_prob, expected_log_prob, rtol=1e-6)
 
 
+def test_planners_and_policies_share_one_rollout():
+    """A planner (one unbatched state -> action) and the equivalent policy give identical transitions."""
+    from htron_jax.planners import evaluate_planner
+    from htron_jax.rollout import from_planner
+
+    env = CountdownEnv(episode_steps=3, action_size=2)
+    action = jnp.array([0.5, -2.0])  # out of the box: both go through the same projection
+    planner = lambda state: action  # noqa: E731
+    policy = lambda rng, state: (jnp.tile(action, (4, 1)), jnp.zeros(4), jnp.zeros(4))  # noqa: E731
+    rollout = lambda act: collect_episodes(env, act, jax.random.PRNGKey(0), 4, 5, 1.0)  # noqa: E731
+    by_planner, by_policy = jax.jit(lambda: (rollout(from_planner(planner)), rollout(policy)))()
+    jax.tree_util.tree_map(np.testing.assert_array_equal, by_planner, by_policy)
+    np.testing.assert_array_equal(by_planner[1].info["last_action"], np.tile([0.5, -1.0], (4, 1)))
+    metrics = jax.jit(lambda rng: evaluate_planner(env, planner, rng, 4, 5))(jax.random.PRNGKey(0))
+    jax.tree_util.tree_map(np.testing.assert_array_equal, metrics, episode_metrics(*by_policy))
+
+
+def test_nan_from_stepping_an_ended_episode_never_reaches_a_metric_or_record():
+    """CountdownEnv returns NaN everywhere once stepped after its end: policy and planner paths."""
+    from htron_jax.planners import evaluate_planner
+    from htron_jax.rollout import from_obs, run_episodes
+
+    env = CountdownEnv(episode_steps=2, action_size=2)
+    planner_metrics = jax.jit(lambda rng: evaluate_planner(env, lambda s: jnp.ones(2), rng, 3, 6))(jax.random.PRNGKey(0))
+    states = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(1), 3))
+    policy = from_obs(lambda rng, obs: (jnp.ones((3, 2)), jnp.zeros(3), jnp.zeros(3)))
+    transitions, final_state = jax.jit(
+        lambda: run_episodes(env, policy, jax.random.PRNGKey(2), states, 6, record=lambda s: s.info["counter"])
+    )()
+    for metrics in (planner_metrics, episode_metrics(transitions, final_state)):
+        assert all(np.all(np.isfinite(v)) for v in metrics.values()), metrics
+        np.testing.assert_array_equal(metrics["return"], [6, 6, 6])
+        np.testing.assert_array_equal(metrics["tick"], [2, 2, 2])
+    for leaf in jax.tree_util.tree_leaves((transitions, final_state)):
+        assert np.all(np.isfinite(leaf))
+    # the per-step record (Fig. 4's hook) sees the state after each step, frozen once ended
+    np.testing.assert_array_equal(transitions.record[:, 0], [1, 2, 2, 2, 2, 2])
+    np.testing.assert_array_equal(transitions.valid[:, 0], [1, 1, 0, 0, 0, 0])
+
+
 # ----------------------------------------------------------------------------- learning
 
 
@@ -76,8 +118,8 @@ def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
 def test_short_training_improves_the_return_on_the_point_goal_env(method):
     env = PointGoalEnv()
     overrides = dict(num_minibatches=2) if method == "ppo" else {}
-    config = make_config(method, num_envs=8, episode_length=10, num_updates=150, **overrides)
-    _, metrics = jax.jit(make_train(env, config))(jax.random.PRNGKey(0), 0.25)
+    config = make_config(method, episodes_per_update=8, num_updates=150, **overrides)
+    _, metrics = jax.jit(make_train(env, config, episode_length=10))(jax.random.PRNGKey(0), 0.25)
     np.testing.assert_array_equal(metrics["return"], metrics["success"])  # sparse reward: return == success
     success = np.asarray(metrics["success"]).mean(axis=1)
     first, last = success[:20].mean(), success[-20:].mean()
@@ -89,7 +131,7 @@ def test_short_training_improves_the_return_on_the_point_goal_env(method):
 
 def test_paper_defaults():
     """One trajectory of 300 steps per update, Cauchy for HTRON, Gaussian baselines (Sec. 4)."""
-    assert all((make_config(m).num_envs, make_config(m).episode_length) == (1, 300) for m in METHODS)
+    assert all(make_config(m).episodes_per_update == 1 for m in METHODS)
     distributions = {method: make_config(method).distribution for method in METHODS}
     assert distributions == {
         "htron": "cauchy", "reinforce": "gaussian", "ppo": "gaussian", "trpo": "gaussian",
@@ -107,7 +149,7 @@ _SHARED = {}
 def shared_trainer(method):
     """(trainer, jitted run of 3 updates) for tiny_config(method); built once per module."""
     if method not in _SHARED:
-        trainer = make_trainer(PointGoalEnv(), tiny_config(method))
+        trainer = make_trainer(PointGoalEnv(), tiny_config(method), episode_length=TINY_LENGTH)
         _SHARED[method] = trainer, jax.jit(functools.partial(trainer.run, num_updates=3))
     return _SHARED[method]
 
@@ -123,7 +165,7 @@ CHUNK_METHODS = [
 @pytest.mark.parametrize("method", CHUNK_METHODS)
 def test_chunked_run_is_bit_identical_to_one_run_and_deterministic(method):
     """Two independently built trainers, same seed: 6 updates at once == 3 + 3 updates, bitwise."""
-    trainer_a = make_trainer(PointGoalEnv(), tiny_config(method))
+    trainer_a = make_trainer(PointGoalEnv(), tiny_config(method), episode_length=TINY_LENGTH)
     whole_state, whole_metrics = run_jit(trainer_a, trainer_a.init(jax.random.PRNGKey(3), 0.25), 6)
     trainer_b, run_3 = shared_trainer(method)
     state, metrics_1 = run_3(trainer_b.init(jax.random.PRNGKey(3), 0.25))
@@ -132,10 +174,10 @@ def test_chunked_run_is_bit_identical_to_one_run_and_deterministic(method):
     jax.tree_util.tree_map(np.testing.assert_array_equal, whole_state, state)
     jax.tree_util.tree_map(np.testing.assert_array_equal, whole_metrics, chunked_metrics)
     assert int(state.update_step) == 6
-    # metrics contract: every array is [num_updates, num_envs], the env's episode metrics included
+    # metrics contract: every array is [num_updates, episodes_per_update], the env's episode metrics included
     assert {"return", "length", "reward/goal", "success", "steps_to_goal"} <= set(whole_metrics)
     for key, value in whole_metrics.items():
-        assert value.shape == (6, trainer_b.config.num_envs) and np.all(np.isfinite(value)), (key, value.shape)
+        assert value.shape == (6, trainer_b.config.episodes_per_update) and np.all(np.isfinite(value)), (key, value.shape)
     # a different seed gives different numbers (the rng is really used)
     other_state, _ = run_3(trainer_b.init(jax.random.PRNGKey(4), 0.25))
     kernel = lambda s: s.params["policy"]["params"]["out"]["kernel"]  # noqa: E731
@@ -147,7 +189,7 @@ def test_vmap_over_seeds_sigmas_and_learning_rates_in_one_jit():
     env, config = CountdownEnv(episode_steps=4), tiny_config("htron", num_updates=3)  # dense reward
 
     def train(rng, sigma, learning_rate):
-        return make_train(env, config.replace(learning_rate=learning_rate))(rng, sigma)
+        return make_train(env, config.replace(learning_rate=learning_rate), episode_length=TINY_LENGTH)(rng, sigma)
 
     seeds = jax.random.split(jax.random.PRNGKey(0), 2)
     sigmas, learning_rates = jnp.array([0.25, 0.5]), jnp.array([1e-3, 1e-2])
@@ -183,7 +225,7 @@ def test_training_is_nan_free_under_extreme_cauchy_samples(method):
 
 def test_reinforce_distribution_option_is_cauchy():
     config = tiny_config("reinforce", distribution="cauchy")
-    params, metrics = jax.jit(make_train(PointGoalEnv(), config))(jax.random.PRNGKey(0), 1e6)
+    params, metrics = jax.jit(make_train(PointGoalEnv(), config, TINY_LENGTH))(jax.random.PRNGKey(0), 1e6)
     assert all(np.all(np.isfinite(x)) for x in jax.tree_util.tree_leaves((params, metrics)))
 
 
@@ -193,11 +235,11 @@ def test_reinforce_distribution_option_is_cauchy():
         ("htron", dict(gamma=1.5), r"gamma must be in \(0.0, 1.0\), got 1.5"),
         ("htron", dict(grad_clip=0.0), r"grad_clip must be a finite number > 0, got 0.0"),
         ("reinforce", dict(learning_rate=-1e-3), r"learning_rate must be a finite number > 0, got -0.001"),
-        ("htron", dict(num_envs=0), r"num_envs must be an integer >= 1, got 0"),
-        ("htron", dict(episode_length=2.5), r"episode_length must be an integer >= 1, got 2.5"),
+        ("htron", dict(episodes_per_update=0), r"episodes_per_update must be an integer >= 1, got 0"),
+        ("htron", dict(num_envs=2), r"unknown config field\(s\) \['num_envs'\]"),
+        ("htron", dict(episode_length=300), r"episode_length is not a config field: the rollout length is the env's"),
         ("htron", dict(hidden_sizes=[64, 64]), r"hidden_sizes must be a tuple of integers >= 1, got \[64, 64\]"),
         ("ppo", dict(distribution="laplace"), r"distribution must be one of \['cauchy', 'gaussian'\], got 'laplace'"),
-        ("ppo", dict(num_envs=1, episode_length=300, num_minibatches=7), r"num_minibatches must divide .* = 300, got 7"),
         ("ppo", dict(clip_eps=1.5), r"clip_eps must be in \(0.0, 1.0\), got 1.5"),
         ("trpo", dict(max_kl=float("nan")), r"max_kl must be a finite number > 0, got nan"),
         ("trpo", dict(backtrack_ratio=1.0), r"backtrack_ratio must be in \(0.0, 1.0\), got 1.0"),
@@ -211,9 +253,25 @@ def test_bad_config_raises_a_clear_error(method, overrides, message):
 
 def test_bad_config_built_directly_is_rejected_by_make_trainer_and_unknown_method():
     with pytest.raises(ValueError, match=r"gamma must be in \(0.0, 1.0\), got 1.5"):
-        make_trainer(PointGoalEnv(), HTRONConfig(gamma=1.5))
+        make_trainer(PointGoalEnv(), HTRONConfig(gamma=1.5), episode_length=TINY_LENGTH)
     with pytest.raises(ValueError, match=r"method must be one of .* got 'sac'"):
         make_config("sac")
+
+
+def test_episode_length_comes_from_the_env_or_one_explicit_argument():
+    env_with_length = PointGoalEnv()
+    env_with_length.episode_length = 300  # as an HTRON env's config.episode_length, or Brax's EpisodeWrapper
+    assert make_trainer(env_with_length, tiny_config("htron")).episode_length == 300
+    assert make_trainer(env_with_length, tiny_config("htron"), episode_length=300).episode_length == 300
+    with pytest.raises(ValueError, match=r"episode_length=7 disagrees with the env's episode_length=300"):
+        make_trainer(env_with_length, tiny_config("htron"), episode_length=7)
+    with pytest.raises(ValueError, match=r"the episode length is unknown: PointGoalEnv defines no episode_length"):
+        make_trainer(PointGoalEnv(), tiny_config("htron"))
+    with pytest.raises(ValueError, match=r"episode_length must be an integer >= 1, got 2.5"):
+        make_trainer(PointGoalEnv(), tiny_config("htron"), episode_length=2.5)
+    # the PPO minibatch split is checked where the episode length is known: at trainer-build time
+    with pytest.raises(ValueError, match=r"num_minibatches must divide episodes_per_update \* episode_length = 300, got 7"):
+        make_trainer(env_with_length, make_config("ppo", num_minibatches=7))
 
 
 # ----------------------------------------------------------------------------- export
@@ -221,7 +279,7 @@ def test_bad_config_built_directly_is_rejected_by_make_trainer_and_unknown_metho
 
 def test_numpy_export_matches_the_jax_policy(tmp_path):
     config = tiny_config("htron", action_bound=0.7, hidden_sizes=(16, 8))
-    trainer = make_trainer(PointGoalEnv(), config)
+    trainer = make_trainer(PointGoalEnv(), config, episode_length=TINY_LENGTH)
     policy_params = trainer.init(jax.random.PRNGKey(0), 0.25).params["policy"]
     policy_params = jax.tree_util.tree_map(lambda x: x, policy_params)  # a copy to edit
     # a larger output layer pushes the mean out of the box for some states: the projection is exercised
@@ -238,7 +296,7 @@ def test_numpy_export_matches_the_jax_policy(tmp_path):
 
 def test_deterministic_evaluation_uses_the_projected_mean():
     env = PointGoalEnv()
-    trainer = make_trainer(env, tiny_config("htron"))
+    trainer = make_trainer(env, tiny_config("htron"), episode_length=TINY_LENGTH)
     state = trainer.init(jax.random.PRNGKey(0), 0.25)
     evaluate = jax.jit(make_evaluate(env, trainer.policy_network, 1.0, num_episodes=3, episode_length=5))
     metrics = evaluate(state.params["policy"], jax.random.PRNGKey(1))
@@ -255,8 +313,8 @@ def test_runs_on_a_standard_brax_env():
     from brax import envs
 
     env = envs.get_environment("inverted_pendulum", backend="generalized")
-    config = make_config("htron", num_envs=2, episode_length=20, num_updates=2)
-    _, metrics = jax.jit(make_train(env, config))(jax.random.PRNGKey(0))
+    config = make_config("htron", episodes_per_update=2, num_updates=2)
+    _, metrics = jax.jit(make_train(env, config, episode_length=20))(jax.random.PRNGKey(0))
     assert metrics["return"].shape == (2, 2)
     assert np.all(metrics["length"] >= 1) and np.all(metrics["length"] <= 20)
     np.testing.assert_array_equal(metrics["return"], metrics["length"])  # reward 1 per step, done step included

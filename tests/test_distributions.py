@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate, stats
 
-from htron_jax.distributions import CAUCHY, get_distribution, project_inf_norm
+from htron_jax.distributions import CAUCHY, get_distribution
+from htron_jax.rollout import project_inf_norm
 from htron_jax.networks import make_policy_network, make_value_network
 
 SCIPY = {"gaussian": stats.norm, "cauchy": stats.cauchy}

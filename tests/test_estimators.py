@@ -12,14 +12,16 @@ import pytest
 from jax.flatten_util import ravel_pytree
 from scipy import stats
 
+from htron_jax.actor_critic import Batch
 from htron_jax.advantages import generalized_advantages, masked_mean
 from htron_jax.distributions import get_distribution
-from htron_jax.htron import clipped_adam, horizon_weights, htron_surrogate, sample_horizon
+from htron_jax.htron import horizon_weights, htron_surrogate, sample_horizon
 from htron_jax.networks import make_policy_network
+from htron_jax.policy_gradient import clipped_adam
 from htron_jax.ppo import ppo_clipped_surrogate
 from htron_jax.reinforce import reinforce_surrogate
 from htron_jax.rollout import Transition
-from htron_jax.trpo import PolicyBatch, TRPOConfig, make_objectives, natural_gradient, trpo_step
+from htron_jax.trpo import TRPOConfig, make_objectives, natural_gradient, trpo_step
 
 SCIPY = {"gaussian": stats.norm, "cauchy": stats.cauchy}
 
@@ -253,7 +255,7 @@ def trpo_problem(name, hidden_sizes=(16,), obs_size=3, action_size=2, batch=64, 
     params = jax.tree_util.tree_map(lambda x: x * 30.0 if x.ndim == 2 and x.shape[-1] == action_size else x, params)
     sigma = 0.25
     actions = dist.sample(keys[2], policy.apply(params, obs), sigma)
-    batch_data = PolicyBatch(
+    batch_data = Batch(
         obs=obs,
         action=actions,
         old_log_prob=dist.log_prob(actions, policy.apply(params, obs), sigma),

@@ -30,9 +30,9 @@ def ridge_with_gap(height=1.0, width=1.5, gap_y=3.0, gap_half_width=1.5):
     return ridge * (1.0 - gap)
 
 
-def straight_ahead(rng, obs):
+def straight_ahead(rng, state):
     """A 'policy' for collect_episodes: full speed straight on (the start faces the goal)."""
-    n = obs.shape[0]
+    n = state.obs.shape[0]
     return jnp.tile(jnp.array([1.0, 0.0]), (n, 1)), jnp.zeros(n), jnp.zeros(n)
 
 
@@ -138,10 +138,10 @@ def test_ego_graph_prefers_the_flat_gap_over_the_ridge(ridge_states, ego_ridge_r
 
 
 def test_evaluate_planner_matches_the_learned_methods_metrics(ridge_env, straight_metrics):
-    """Same keys and values as collect_episodes + episode_metrics for the same actions."""
+    """Bit-identical to collect_episodes + episode_metrics for the same actions: one rollout."""
     ours = jax.jit(lambda rng: evaluate_planner(ridge_env, lambda s: jnp.array([1.0, 0.0]), rng, EPISODES, 300))(
         jax.random.PRNGKey(0))
-    assert_same(ours, straight_metrics, exact=False)
+    assert_same(ours, straight_metrics, exact=True)
     assert float(ours["length"][0]) < 300  # ended early (drove off the map): freezing is exercised
 
 
