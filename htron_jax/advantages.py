@@ -27,7 +27,7 @@ def generalized_advantages(transitions: Transition, last_value, gamma, gae_lambd
     the end of the fixed-length rollout, bootstrap from V of the last observation. Because the
     rollout freezes an ended episode, V(s_{t+1}) of the last valid step is the value of the
     frozen final observation, which is the next row's `value`.
-    Returns (advantages, value targets), both [T, num_envs]; rows with valid == 0 are meaningless.
+    Returns (advantages, value targets), both [T, num_episodes]; rows with valid == 0 are meaningless.
     """
     next_values = jnp.concatenate([transitions.value[1:], last_value[None]], axis=0)
     terminal = transitions.done * (1.0 - transitions.truncated)
