@@ -53,7 +53,7 @@ def bench_raw(env, batch, steps):
 def bench_method(env, method, batch, updates, episode_length):
     from htron_jax.train import make_config, make_trainer
 
-    trainer = make_trainer(env, make_config(method, episode_length=episode_length, num_updates=updates))
+    trainer = make_trainer(env, make_config(method, num_updates=updates))
     keys = jax.random.split(jax.random.PRNGKey(1), batch)
     sigmas = jnp.full((batch,), 0.25)
     state = jax.jit(jax.vmap(trainer.init))(keys, sigmas)

@@ -102,21 +102,23 @@ def code_fingerprint() -> str:
 
 
 # ---- the one place that knows how the algorithm config names its episode sizes -------------
-RUNNER_SET_ALGO_FIELDS = ("num_updates", "episode_length")  # set here, not by a sweep's --algo
+RUNNER_SET_ALGO_FIELDS = ("num_updates",)  # set here, not by a sweep's --algo
 
 
 def algo_config(method: str, episode_length: int, num_updates: int, overrides: dict):
-    """The validated config of `method` for an env with `episode_length`-step episodes."""
-    return make_config(method, num_updates=num_updates, episode_length=episode_length, **overrides)
+    """The validated config of `method` for an env with `episode_length`-step episodes (the
+    length itself lives in the env; it is passed so size checks such as PPO's minibatch
+    split run here, before anything is compiled)."""
+    return make_config(method, num_updates=num_updates, **overrides).validate(episode_length)
 
 
 def episodes_per_update(config) -> int:
-    return config.num_envs
+    return config.episodes_per_update
 
 
-def env_steps_per_update(config) -> int:
+def env_steps_per_update(config, episode_length: int) -> int:
     """Env steps one policy update collects (episodes per update x steps per episode)."""
-    return episodes_per_update(config) * config.episode_length
+    return episodes_per_update(config) * episode_length
 
 
 def float_leaves(config) -> tuple:
@@ -215,7 +217,7 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
         chunks = [saved["metrics"]] if done else []
         wall_before = float(saved.get("wall_s", 0.0))  # checkpoints older than this field: 0
 
-    steps_per_update = env_steps_per_update(config) * n
+    steps_per_update = env_steps_per_update(config, trainer.episode_length) * n
     start = time.time()
     n_chunks = 0
     while done < spec.num_updates:

@@ -57,9 +57,9 @@ def test_values_parse_to_the_field_types():
                     "goal_distance_range": ((10.0, 20.0),), "backend": ("c",)}
     assert type(axes["n_trees"][0]) is int and type(axes["start_yaw"][0]) is float
     axes = dict(g.parse_assignments(["learning_rate=1e-3,3e-3", "grad_clip=1", "hidden_sizes=8;8,8;()",
-                                     "distribution=gaussian,cauchy", "num_envs=2"], algo, "--algo"))
+                                     "distribution=gaussian,cauchy", "episodes_per_update=2"], algo, "--algo"))
     assert axes == {"learning_rate": (1e-3, 3e-3), "grad_clip": (1.0,), "hidden_sizes": ((8,), (8, 8), ()),
-                    "distribution": ("gaussian", "cauchy"), "num_envs": (2,)}
+                    "distribution": ("gaussian", "cauchy"), "episodes_per_update": (2,)}
     assert type(axes["grad_clip"][0]) is float and type(axes["hidden_sizes"][1][0]) is int
 
 
