@@ -73,7 +73,8 @@ def make_actor_critic(env, config: ActorCriticConfig, episode_length: int, make_
     """An Algorithm from `make_policy_update(networks, batch_size) -> PolicyUpdate`."""
     obs_size, action_size = check_env(env)
     nets = Networks(
-        make_policy_network(action_size, config.hidden_sizes), make_value_network(config.hidden_sizes),
+        make_policy_network(action_size, config.hidden_sizes, config.network_init),
+        make_value_network(config.hidden_sizes, config.network_init),
         get_distribution(config.distribution),
     )
     batch_size = config.episodes_per_update * episode_length

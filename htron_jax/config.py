@@ -14,7 +14,7 @@ import jax
 import numpy as np
 from flax import struct
 
-from htron_jax.networks import DEFAULT_HIDDEN_SIZES
+from htron_jax.networks import DEFAULT_HIDDEN_SIZES, INITS
 
 
 def _concrete(value):
@@ -78,6 +78,7 @@ class AlgorithmConfig(struct.PyTreeNode):
     num_updates: int = struct.field(pytree_node=False, default=100)  # updates in make_train's run
     hidden_sizes: tuple = struct.field(pytree_node=False, default=DEFAULT_HIDDEN_SIZES)
     distribution: str = struct.field(pytree_node=False, default="gaussian")  # or 'cauchy'
+    network_init: str = struct.field(pytree_node=False, default="scaled")  # or 'pytorch' (networks.py)
 
     def validate(self, episode_length=None):
         """self if every concrete field is valid (and fits `episode_length` when given), else ValueError."""
@@ -88,6 +89,7 @@ class AlgorithmConfig(struct.PyTreeNode):
         check_positive_int("num_updates", self.num_updates)
         check_hidden_sizes("hidden_sizes", self.hidden_sizes)
         check_choice("distribution", self.distribution, ("gaussian", "cauchy"))
+        check_choice("network_init", self.network_init, INITS)
         if episode_length is not None:
             check_positive_int("episode_length", episode_length)
         self.check_method_fields(episode_length)

@@ -12,11 +12,16 @@ PPO's usual orthogonal init); the policy's output layer has gain 0.01 so the ini
 Not orthogonal init: under `vmap` over seeds it becomes a batched QR (LAPACK), whose parallel
 batch loop deadlocked XLA's 2-thread CPU pool here (two QRs each waiting for a free worker).
 Plain random kernels need no linear algebra.
+
+`network_init="pytorch"` instead reproduces PyTorch's `nn.Linear` default (the paper trained in
+PyTorch): kernels and biases U(-1/sqrt(fan_in), 1/sqrt(fan_in)) on every layer, output layer
+included, so the initial action mean is clearly non-zero and differs from state to state.
 """
 
 from typing import Sequence
 
 import flax.linen as nn
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -28,26 +33,41 @@ def scaled_init(gain: float):
     return nn.initializers.variance_scaling(gain**2, "fan_avg", "uniform")
 
 
+INITS = ("scaled", "pytorch")
+
+
+def pytorch_uniform(fan_in: int):
+    """PyTorch nn.Linear's default for kernels and biases: U(-1/sqrt(fan_in), 1/sqrt(fan_in))."""
+    bound = 1.0 / np.sqrt(fan_in)
+    return lambda key, shape, dtype=jnp.float32: jax.random.uniform(key, shape, dtype, -bound, bound)
+
+
 class MLP(nn.Module):
     """tanh MLP; layers are named hidden_0, hidden_1, ..., out (export.py relies on the names)."""
 
     hidden_sizes: Sequence[int]
     out_size: int
     out_gain: float
+    network_init: str = "scaled"  # not `init`: that is flax.linen.Module.init
+
+    def dense(self, x, width, gain, name):
+        if self.network_init == "pytorch":
+            u = pytorch_uniform(x.shape[-1])
+            return nn.Dense(width, kernel_init=u, bias_init=u, name=name)(x)
+        return nn.Dense(width, kernel_init=scaled_init(gain), name=name)(x)
 
     @nn.compact
     def __call__(self, x):
         for i, width in enumerate(self.hidden_sizes):
-            x = nn.Dense(width, kernel_init=scaled_init(np.sqrt(2.0)), name=f"hidden_{i}")(x)
-            x = jnp.tanh(x)
-        return nn.Dense(self.out_size, kernel_init=scaled_init(self.out_gain), name="out")(x)
+            x = jnp.tanh(self.dense(x, width, np.sqrt(2.0), f"hidden_{i}"))
+        return self.dense(x, self.out_size, self.out_gain, "out")
 
 
-def make_policy_network(action_size: int, hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES) -> MLP:
+def make_policy_network(action_size: int, hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES, network_init="scaled") -> MLP:
     """obs [..., obs_size] -> action mean [..., action_size]."""
-    return MLP(hidden_sizes=tuple(hidden_sizes), out_size=action_size, out_gain=0.01)
+    return MLP(hidden_sizes=tuple(hidden_sizes), out_size=action_size, out_gain=0.01, network_init=network_init)
 
 
-def make_value_network(hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES) -> MLP:
+def make_value_network(hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES, network_init="scaled") -> MLP:
     """obs [..., obs_size] -> value [..., 1] (squeeze the last axis at the call site)."""
-    return MLP(hidden_sizes=tuple(hidden_sizes), out_size=1, out_gain=1.0)
+    return MLP(hidden_sizes=tuple(hidden_sizes), out_size=1, out_gain=1.0, network_init=network_init)

@@ -69,7 +69,7 @@ def make_policy_gradient(env, config: PolicyGradientConfig, episode_length: int,
     """
     obs_size, action_size = check_env(env)
     distribution = get_distribution(config.distribution)
-    policy = make_policy_network(action_size, config.hidden_sizes)
+    policy = make_policy_network(action_size, config.hidden_sizes, config.network_init)
     optimizer = clipped_adam(config.learning_rate, config.grad_clip, config.adam_b1, config.adam_b2, config.adam_eps)
 
     def init(rng, sigma):

@@ -332,3 +332,27 @@ def test_vmapped_init_uses_no_lapack():
 
         found = re.findall(r"\b(qr|householder_product|geqrf|cholesky|eigh|svd|lu)\b", jaxpr)
         assert not found, found
+
+
+def test_pytorch_init_matches_nn_linear_default():
+    """network_init='pytorch': every kernel and bias ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's
+    nn.Linear default), so the initial mean is clearly non-zero; 'scaled' keeps it ~0."""
+    from htron_jax.networks import make_policy_network
+
+    obs = jax.random.normal(jax.random.PRNGKey(1), (256, 4)) * jnp.array([20.0, 1.0, 0.5, 0.5])
+    net = make_policy_network(2, (64, 64), network_init="pytorch")
+    params = net.init(jax.random.PRNGKey(0), obs)["params"]
+    for name, fan_in in (("hidden_0", 4), ("hidden_1", 64), ("out", 64)):
+        for leaf in ("kernel", "bias"):
+            w = np.asarray(params[name][leaf])
+            bound = 1.0 / np.sqrt(fan_in)
+            assert np.all(np.abs(w) <= bound), (name, leaf)
+            if w.size >= 64:  # enough draws for the uniform's spread and std
+                assert np.abs(w).max() > 0.9 * bound, (name, leaf)
+                assert abs(w.std() - bound / np.sqrt(3)) < 0.25 * bound / np.sqrt(3), (name, leaf)
+    mean_torch = np.asarray(net.apply({"params": params}, obs))
+    scaled = make_policy_network(2, (64, 64))
+    mean_scaled = np.asarray(scaled.apply(scaled.init(jax.random.PRNGKey(0), obs), obs))
+    assert np.abs(mean_torch).mean() > 10 * np.abs(mean_scaled).mean()
+    with pytest.raises(ValueError, match="network_init must be one of \\['pytorch', 'scaled'\\], got 'xavier'"):
+        make_config("htron", network_init="xavier")
