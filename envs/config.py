@@ -33,6 +33,7 @@ class NavConfig:
     elevation_map: Optional[str] = None  # .npy (metres) or 16-bit .png; replaces procedural terrain
     elevation_max_m: Optional[float] = None  # height of PNG value 65535
     randomize_terrain: bool = False  # new procedural terrain per episode (MJX backend only)
+    terrain_bumps: int = 40  # steep bumps of the terrain scenario's procedural scene (relief stays <= ~4 m)
     # Start and goal
     start_xy: Optional[Tuple[float, float]] = None  # None: the scenario's default layout
     goal_xy: Optional[Tuple[float, float]] = None
@@ -85,7 +86,7 @@ class NavConfig:
             fail(f"n_beams ({self.n_beams}) must be a multiple of lidar_terrain_stride ({self.lidar_terrain_stride})")
         if self.terrain_grid < 8:
             fail(f"terrain_grid must be >= 8, got {self.terrain_grid}")
-        for name in ("n_trees", "n_walls", "terrain_seed"):
+        for name in ("n_trees", "n_walls", "terrain_seed", "terrain_bumps"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 fail(f"{name} must be a non-negative integer, got {v!r}")

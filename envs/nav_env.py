@@ -63,7 +63,7 @@ class HtronNavEnv(Env):
             heights = np.asarray(
                 terrain.procedural_terrain(
                     jax.random.PRNGKey(cfg.terrain_seed), cfg.scenario, cfg.terrain_grid,
-                    cfg.terrain_grid, half, cfg.start, cfg.goal,
+                    cfg.terrain_grid, half, cfg.start, cfg.goal, cfg.terrain_bumps,
                 )
             )
         z_scale = HFIELD_Z_SCALE_RANDOM if cfg.randomize_terrain else max(float(heights.max()), 0.1)
@@ -106,7 +106,8 @@ class HtronNavEnv(Env):
         heights = self.heights
         if cfg.randomize_terrain:
             heights = terrain.procedural_terrain(
-                k_terrain, cfg.scenario, self.hfield.nrow, self.hfield.ncol, self.hfield.half_x, start, goal
+                k_terrain, cfg.scenario, self.hfield.nrow, self.hfield.ncol, self.hfield.half_x, start, goal,
+                cfg.terrain_bumps,
             )
             heights = jnp.minimum(heights, self.hfield.z_scale)
         obstacles = layout.place_obstacles(cfg, k_obst, start, goal)

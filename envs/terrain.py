@@ -53,13 +53,14 @@ def _corridor_mask(x, y, a, b, half_width):
     return jax.nn.sigmoid((d - half_width) / 0.5)
 
 
-def procedural_terrain(rng, scenario: str, nrow: int, ncol: int, half: float, start, goal):
+def procedural_terrain(rng, scenario: str, nrow: int, ncol: int, half: float, start, goal, terrain_bumps: int = 40):
     """Seeded terrain for a scenario (pure JAX, so it can also run inside `reset`).
 
     - goal: gently rolling (24 hills, 0.3-1.5 m high, 6-14 m wide: slopes <= ~8 deg).
     - obstacles: the same rolling base plus 6 steep hills (3-4 m high, 1.5-2.5 m wide, slopes
       ~45-60 deg: unreachable, and seen by the lidar), kept 4 m clear of start and goal.
-    - terrain: highly uneven (40 bumps 0.5-3.5 m high, 2-5 m wide, slopes up to ~50 deg) with
+    - terrain: highly uneven (`terrain_bumps` bumps, 40 by default, 0.5-3.5 m high, 2-5 m wide,
+      slopes up to ~50 deg; overlaps capped at 3.5 m, so more bumps make it rougher, not higher) with
       two flat corridors (1.5 m half-width): one from start to a point beside the goal line and
       one crossing it, so flat routes exist but the straight line is not always one.
     Relief stays below ~4 m.
@@ -73,7 +74,7 @@ def procedural_terrain(rng, scenario: str, nrow: int, ncol: int, half: float, st
         steep = gaussian_hills(x, y, *_random_hills(k_steep, 6, 0.4 * half, (3.0, 4.0), (1.5, 2.5)))
         h = base + _keep_clear(x, y, steep, (start, goal), 4.0)
     elif scenario == "terrain":
-        bumps = gaussian_hills(x, y, *_random_hills(k_rough, 40, 0.5 * half, (0.5, 3.5), (2.0, 5.0)))
+        bumps = gaussian_hills(x, y, *_random_hills(k_rough, terrain_bumps, 0.5 * half, (0.5, 3.5), (2.0, 5.0)))
         start, goal = jnp.asarray(start), jnp.asarray(goal)
         mid = 0.5 * (start + goal)
         normal = jnp.array([-(goal - start)[1], (goal - start)[0]]) / jnp.linalg.norm(goal - start)
