@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all sweep bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
         reproduce-fig4 reproduce-table1 reproduce-all clean
 
 venv: $(STAMP)
@@ -26,6 +26,10 @@ test-all: $(STAMP)
 # (tuple values: ARGS="--env 'goal_xy=8,4;0,0'" or with '/' instead of ';')
 sweep: $(STAMP)
 	$(VPY) -m experiments.sweep $(ARGS)
+
+# The interpretation study of results/study/protocol.md (QUICK=1: a smoke test under results/quick/study).
+study: $(STAMP)
+	$(VPY) -m experiments.study all $(if $(QUICK),--quick,)
 
 bench: bench-env bench-train bench-reproduce
 

@@ -1,0 +1,346 @@
+"""The interpretation study of `results/study/protocol.md`: `python -m experiments.study STAGE`.
+
+    python -m experiments.study planners      # R1/R2: DWA and Ego-graph on the planner-only axes
+    python -m experiments.study learning      # one-axis-at-a-time readings, all six methods (goal)
+    python -m experiments.study learnability  # R3: PPO at 10x budget on the first reading passing R4
+    python -m experiments.study select        # apply the rules; writes selection.json and .md
+    python -m experiments.study all           # the four in order (make study; QUICK=1 for --quick)
+
+Every stage writes CSVs, PNGs and a manifest under `results/study/` (`results/quick/study/` with
+--quick, a smoke test, not evidence). Training goes through the sweep CLI (`experiments.sweep`),
+one output folder per reading, so every number keeps the command that made it and resumes
+after a kill. The selection rules read planner and Gaussian-baseline rows only, never HTRON's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from envs.config import DEFAULT_GOAL, DEFAULT_START
+
+STUDY_SEEDS = "100-105"
+LEARNABILITY_SEEDS = "100-102"
+GAUSSIAN = ("reinforce", "ppo", "trpo")
+METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
+# Paper Table 1: (success %, steps to goal) per planner and scenario.
+PAPER_PLANNERS = {"dwa": {"goal": (100.0, 172), "obstacles": (100.0, 218), "terrain": (27.38, 268)},
+                  "ego_graph": {"goal": (88.86, 186), "obstacles": (58.79, 238), "terrain": (65.89, 198)}}
+SUCCESS_TOL, STEPS_TOL = 15.0, 0.25
+
+_S, _G = np.array(DEFAULT_START["goal"]), np.array(DEFAULT_GOAL["goal"])
+FACING = float(math.atan2(*(_G - _S)[::-1]))  # start yaw facing the default goal
+
+
+def along(d):
+    """A goal `d` metres from the default start, on the default bearing."""
+    u = (_G - _S) / np.linalg.norm(_G - _S)
+    return tuple(float(round(c, 4)) for c in _S + d * u)
+
+
+# scenario -> [(axis, [(label, env overrides), ...])], literal first (protocol table order)
+PLANNER_AXES = {
+    "goal": [("start heading", [("sideways", {}), ("facing", {"start_yaw": FACING})]),
+             ("goal distance", [("20.1 m", {}), ("10 m", {"goal_xy": along(10)}), ("5 m", {"goal_xy": along(5)})])],
+    "obstacles": [("obstacle density", [("20 trees 6 walls", {}), ("10 trees 3 walls", dict(n_trees=10, n_walls=3)),
+                                        ("5 trees 2 walls", dict(n_trees=5, n_walls=2)),
+                                        ("30 trees 9 walls", dict(n_trees=30, n_walls=9))])],
+    "terrain": [("terrain bumps", [(str(n), {} if n == 40 else {"terrain_bumps": n}) for n in (40, 80, 120, 160)])],
+}
+# (label, --env assignments, --algo assignments, methods); literal first, then the protocol's order
+READINGS = [
+    ("literal", [], [], METHODS),
+    ("init pytorch", [], ["network_init=pytorch"], METHODS),
+    ("d_goal obs / d0", ["goal_distance_obs=d0"], [], METHODS),
+    ("sigma_g 0.1 d0", ["sigma_goal=0.1"], [], METHODS),
+    ("sigma_g 0.1 m", ["sigma_goal=0.1", "sigma_goal_units=m"], [], METHODS),
+    ("start facing goal", [f"start_yaw={FACING:.6f}"], [], METHODS),
+    ("phi 10", [], ["grad_clip=10"], ("htron", "reinforce")),
+    ("lr 1e-2", [], ["learning_rate=1e-2"], METHODS),
+]
+
+
+def settings(quick):
+    """Full sizes, or --quick: the first two values of each axis, tiny budgets (a smoke test)."""
+    if quick:
+        return dict(root=os.path.join("results", "quick", "study"), planner_episodes=4, updates=4, seeds="100-101",
+                    learn_updates=8, learn_seeds="100", eval_episodes=2, axis_values=2, readings=2)
+    return dict(root=os.path.join("results", "study"), planner_episodes=102, updates=120, seeds=STUDY_SEEDS,
+                learn_updates=1200, learn_seeds=LEARNABILITY_SEEDS, eval_episodes=20, axis_values=None,
+                readings=None)
+
+
+def readings(quick):
+    return READINGS[: settings(quick)["readings"]]
+
+
+def planner_axes(quick):
+    n = settings(quick)["axis_values"]
+    return {sc: [(axis, values[:n]) for axis, values in axes[:1 if quick else None]] for sc, axes in PLANNER_AXES.items()}
+
+
+def slug(label):
+    return "".join(c if c.isalnum() else "_" for c in label).strip("_")
+
+
+def write_csv(rows, path):
+    import io
+
+    from experiments.provenance import atomic_write_text
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def write_manifest(folder, stage, config, seeds, t0, outputs):
+    from experiments.provenance import atomic_write_json, manifest
+
+    atomic_write_json(os.path.join(folder, f"manifest_{stage}.json"), manifest(
+        config={"stage": stage, "protocol": "results/study/protocol.md", **config}, seeds=seeds,
+        wall_time_s=time.time() - t0, outputs=outputs))
+
+
+# ---- R1 / R2: planners ---------------------------------------------------------------------
+def planner_rows(scenario, overrides, n_episodes):
+    import jax
+
+    import envs
+    from htron_jax.planners import evaluate_planner, make_planner
+
+    env = envs.make(f"htron_{scenario}", backend="c", **overrides)
+    rows = []
+    for name in ("dwa", "ego_graph"):
+        m = evaluate_planner(env, make_planner(name, env), jax.random.PRNGKey(20_000), n_episodes,
+                             env.config.episode_length)
+        m = {k: np.asarray(v).reshape(-1) for k, v in m.items()}
+        succ = m["success"] > 0.5
+        unstable = (m["flips"] > 0) | (m.get("reward/stable", np.zeros_like(m["flips"])) < 0)
+        paper_succ, paper_steps = PAPER_PLANNERS[name][scenario]
+        steps = float(m["steps_to_goal"][succ].mean()) if succ.sum() >= 5 else float("nan")
+        succ_pct = 100 * float(succ.mean())
+        steps_ok = math.isnan(steps) or abs(steps / paper_steps - 1) <= STEPS_TOL
+        rows.append(dict(planner=name, episodes=n_episodes, success_pct=round(succ_pct, 2),
+                         steps_to_goal=round(steps, 1), paper_success_pct=paper_succ, paper_steps=paper_steps,
+                         r1_pass=bool(abs(succ_pct - paper_succ) <= SUCCESS_TOL and steps_ok),
+                         failed=int((~succ).sum()), failed_unstable=int((unstable & ~succ).sum()),
+                         collision_pct=round(100 * float(np.mean(m["collisions"] > 0)), 2),
+                         flip_pct=round(100 * float(np.mean(m["flips"] > 0)), 2),
+                         elevation_cost_m=round(float(m["elevation_cost"].mean()), 3)))
+    return rows
+
+
+def stage_planners(quick):
+    s, t0, rows = settings(quick), time.time(), []
+    for scenario, axes in planner_axes(quick).items():
+        for axis, values in axes:
+            for label, overrides in values:
+                for r in planner_rows(scenario, overrides, s["planner_episodes"]):
+                    rows.append(dict(scenario=scenario, axis=axis, value=label, overrides=json.dumps(overrides), **r))
+                    print(" | ".join(str(v) for v in rows[-1].values()), flush=True)
+    write_csv(rows, os.path.join(s["root"], "planners.csv"))
+    write_manifest(s["root"], "planners", {"axes": {k: [(a, [l for l, _ in v]) for a, v in ax]
+                                                     for k, ax in planner_axes(quick).items()},
+                                            "episodes": s["planner_episodes"], "rng": "PRNGKey(20000)"},
+                   [], t0, ["planners.csv"])
+
+
+# ---- learning readings -----------------------------------------------------------------------
+def reading_folder(root, label):
+    return os.path.join(root, "learning", slug(label))
+
+
+def stage_learning(quick, jobs=None):
+    from experiments import sweep
+
+    s = settings(quick)
+    for label, env_args, algo_args, methods in readings(quick):
+        argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", s["seeds"], "--sigmas", "0.25",
+                "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
+        argv += (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else [])
+        argv += ["--jobs", str(jobs)] if jobs else []
+        print(f"== reading: {label}", flush=True)
+        sweep.main(argv)
+    rows = learning_table(s["root"], readings(quick))
+    write_csv(rows, os.path.join(s["root"], "learning.csv"))
+    plot_learning(rows, readings(quick), os.path.join(s["root"], "learning.png"))
+
+
+def per_seed(episodes_csv):
+    """{method: {seed: (frac halfway, frac goal, last-20 return)}} from a sweep's episodes.csv."""
+    by = {}
+    for r in read_csv(episodes_csv):
+        by.setdefault(r["method"], {}).setdefault(int(r["seed"]), []).append(
+            (float(r["reached_halfway"]) > 0, float(r["reached_goal"]) > 0, float(r["return"])))
+    return {m: {sd: (np.mean([e[0] for e in ep]), np.mean([e[1] for e in ep]), np.mean([e[2] for e in ep[-20:]]))
+                for sd, ep in seeds.items()} for m, seeds in by.items()}
+
+
+def learning_table(root, chosen):
+    from experiments.reproduce import mean_ci95
+
+    rows = []
+    for label, *_ in chosen:
+        for method, seeds in per_seed(os.path.join(reading_folder(root, label), "episodes.csv")).items():
+            x = np.array(list(seeds.values()))  # [seeds, 3]
+            mean, half = mean_ci95(x)
+            rows.append(dict(reading=label, method=method, n_seeds=len(x),
+                             frac_halfway=round(float(mean[0]), 4), frac_halfway_ci95=round(float(half[0]), 4),
+                             frac_goal=round(float(mean[1]), 4), frac_goal_ci95=round(float(half[1]), 4),
+                             final_return=round(float(mean[2]), 2), final_return_ci95=round(float(half[2]), 2),
+                             seeds_reaching_halfway=int(np.sum(x[:, 0] > 0))))
+    return rows
+
+
+def plot_learning(rows, chosen, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.provenance import atomic_savefig
+    from experiments.reproduce import COLORS, LABELS
+
+    labels = [r[0] for r in chosen]
+    keys = (("frac_halfway", "episodes reaching the halfway bump"), ("frac_goal", "episodes reaching the goal"),
+            ("final_return", "final return (last 20 episodes)"))
+    fig, axes = plt.subplots(len(keys), 1, figsize=(15, 10), sharex=True)
+    width = 0.8 / len(METHODS)
+    for ax, (key, title) in zip(axes, keys):
+        for j, method in enumerate(METHODS):
+            xs, ys, es = [], [], []
+            for i, reading in enumerate(labels):
+                row = next((r for r in rows if r["reading"] == reading and r["method"] == method), None)
+                if row:
+                    xs.append(i + (j - 2.5) * width)
+                    ys.append(row[key])
+                    es.append(row[key + "_ci95"])
+            ax.bar(xs, ys, width, yerr=es, color=COLORS[method], label=LABELS[method], capsize=2)
+        ax.set_ylabel(title, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(ncol=6, fontsize=8, loc="upper left")
+    axes[-1].set_xticks(range(len(labels)), labels, rotation=15)
+    fig.suptitle("Interpretation study, goal scenario: one reading at a time from the literal preset "
+                 "(120 episodes, sigma 0.25, seeds 100-105, mean and 95% CI over seeds)")
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=110)
+    plt.close(fig)
+
+
+# ---- R4 then R3: which reading is learnable ------------------------------------------------
+def r4_results(root, chosen):
+    from experiments.study_rules import r4_gaussian_as_described
+
+    rows = read_csv(os.path.join(root, "learning.csv"))
+    return {label: r4_gaussian_as_described([r for r in rows if r["reading"] == label]) for label, *_ in chosen}
+
+
+def learnability_folder(root, label):
+    return os.path.join(root, "learnability", slug(label))
+
+
+def stage_learnability(quick, jobs=None):
+    """R3 for the first reading (protocol order) that passes R4; the next one if it fails."""
+    from experiments import sweep
+    from experiments.study_rules import r3_learnable
+
+    s = settings(quick)
+    r4, results = r4_results(s["root"], readings(quick)), {}
+    for label, env_args, algo_args, _ in readings(quick):
+        if not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args):
+            continue
+        out = learnability_folder(s["root"], label)
+        argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
+                "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
+                "--eval-episodes", str(s["eval_episodes"]), "--out", out]
+        argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
+        print(f"== R3 on reading: {label}", flush=True)
+        sweep.main(argv)
+        results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
+        print(f"   {results[label]}", flush=True)
+        if results[label]["pass"]:
+            break
+    from experiments.provenance import atomic_write_json
+
+    atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+
+
+def eval_rows(path):
+    """Per (seed, learning rate): the fraction of evaluation episodes that reached the goal."""
+    groups = {}
+    for r in read_csv(path):
+        groups.setdefault((r["seed"], r["learning_rate"]), []).append(float(r["reached_goal"]) > 0)
+    return [{"seed": sd, "learning_rate": lr, "eval_frac_goal": float(np.mean(v))} for (sd, lr), v in groups.items()]
+
+
+# ---- selection ---------------------------------------------------------------------------------
+def stage_select(quick):
+    from experiments.provenance import atomic_write_json, atomic_write_text
+    from experiments.study_rules import choose_planner_value, choose_reading
+
+    s, t0 = settings(quick), time.time()
+    planners = read_csv(os.path.join(s["root"], "planners.csv"))
+    chosen_env, lines = {}, ["# Study selection (rules of protocol.md; no rule reads an HTRON row)", ""]
+    for scenario, axes in planner_axes(quick).items():
+        chosen_env[scenario] = {}
+        for axis, values in axes:
+            rows_of = [(label, [r for r in planners if r["scenario"] == scenario and r["axis"] == axis
+                                and r["value"] == label]) for label, _ in values]
+            label, passed = choose_planner_value(scenario, rows_of)
+            chosen_env[scenario].update(dict(values)[label])
+            lines.append(f"- {scenario} / {axis}: **{label}** ({'passes R1' + (' and R2' if scenario == 'terrain' else '') if passed else 'NO value passes; least violation'})")
+    r4 = r4_results(s["root"], readings(quick))
+    path = os.path.join(s["root"], "learnability.json")
+    r3 = json.load(open(path)) if os.path.exists(path) else {}
+    reading = choose_reading([label for label, *_ in readings(quick)], r4, r3)
+    lines += ["", "R4 (Gaussian baselines as described) per reading:"]
+    lines += [f"- {k}: {'pass' if v['pass'] else 'fail'} {v}" for k, v in r4.items()]
+    lines += ["", "R3 (learnable: PPO at 10x budget) where run:"] + [f"- {k}: {v}" for k, v in r3.items()]
+    lines += ["", f"Chosen learning reading: **{reading or 'none (no reading passes R4 and R3)'}**"]
+    selection = {"planner_axes": chosen_env, "reading": reading, "r4": r4, "r3": r3}
+    atomic_write_json(os.path.join(s["root"], "selection.json"), selection)
+    atomic_write_text(os.path.join(s["root"], "selection.md"), "\n".join(lines) + "\n")
+    write_manifest(s["root"], "select", {"inputs": ["planners.csv", "learning.csv", "learnability.json"]}, [],
+                   t0, ["selection.json", "selection.md"])
+    print("\n".join(lines))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "all"])
+    p.add_argument("--quick", action="store_true", help="tiny sizes under results/quick/study: a smoke test")
+    p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
+    args = p.parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        p.error(f"--jobs must be >= 1, got {args.jobs}")
+    t0 = time.time()
+    if args.stage in ("planners", "all"):
+        stage_planners(args.quick)
+    if args.stage in ("learning", "all"):
+        t1 = time.time()
+        stage_learning(args.quick, args.jobs)
+        write_manifest(settings(args.quick)["root"], "learning",
+                       {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal"},
+                       list(range(100, 106)), t1, ["learning.csv", "learning.png", "learning/*/"])
+    if args.stage in ("learnability", "all"):
+        stage_learnability(args.quick, args.jobs)
+    if args.stage in ("select", "all"):
+        stage_select(args.quick)
+    print(f"study stage {args.stage} done in {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
