@@ -6,6 +6,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+
+import envs
 from env_helpers import GRID, env_on, ramp
 
 
@@ -87,3 +89,39 @@ def test_mjx_and_c_backends_agree(tmp_path):
     assert abs(path[0] - path[1]) < 0.1 * path[1]
     assert abs(turn[0] - turn[1]) < 0.2 * abs(turn[1])
     assert path[1] > 1.5 and turn[1] > 0.5  # it did move and turn
+
+
+@pytest.mark.xfail(strict=True, reason="open defect: a zero velocity target is only damping; "
+                   "measured 64 cm (facing up) / 19 cm (sideways) in 10 s on 25 deg, C backend")
+@pytest.mark.parametrize("yaw", [0.0, np.pi / 2], ids=["facing_up", "sideways"])
+def test_parked_robot_holds_on_a_climbable_slope(tmp_path, yaw):
+    """v = omega = 0 on a 25 deg ramp: after a 2 s settle the robot must move < 15 cm in 10 s."""
+    env = env_on(tmp_path, ramp(25.0, start_x=-14.0), episode_length=200, start_yaw=yaw)
+    _, (qpos, flips, _) = drive(env, 0.0, 0.0, 120)
+    qpos = np.asarray(qpos)
+    assert np.max(np.asarray(flips)) == 0
+    assert qpos[20, 2] > 1.5, "must have come to rest on the ramp, not at its foot"
+    assert np.linalg.norm(qpos[-1, :3] - qpos[20, :3]) < 0.15
+
+
+HILLS_XFAIL = pytest.mark.xfail(strict=True, reason="open defect: measured final dxy 0.66 / 0.69 m, "
+                                "yaw 0.23 / 0.26 rad (goal / obstacles); see envs/physics.py")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [pytest.param("htron_goal", marks=HILLS_XFAIL),
+                                  pytest.param("htron_obstacles", marks=HILLS_XFAIL), "htron_terrain"])
+def test_mjx_and_c_agree_on_default_hills(name):
+    """Open defect (see envs/physics.py): on the default hills the engines drift apart while
+    skid-steering. Spin 2 s, drive 2 s, arc 2 s; final xy within 0.25 m, yaw within 0.15 rad\n    (terrain measured 0.16 m / 0.148 rad: borderline)."""
+    acts = jnp.concatenate([jnp.zeros((5, 2)), jnp.tile(jnp.array([0.0, 0.8]), (20, 1)),
+                            jnp.tile(jnp.array([0.8, 0.0]), (20, 1)), jnp.tile(jnp.array([0.5, -0.5]), (20, 1))])
+    qs = []
+    for backend in ("mjx", "c"):
+        env = envs.make(name, backend=backend, episode_length=100)
+        run = jax.jit(lambda s: jax.lax.scan(lambda s, a: (lambda n: (n, n.pipeline_state.qpos))(env.step(s, a)),
+                                             s, acts)[1])
+        qs.append(np.asarray(run(env.reset(jax.random.PRNGKey(0)))))
+    a, b = qs
+    assert np.linalg.norm(a[-1, :2] - b[-1, :2]) < 0.25
+    assert abs(yaw_of(a)[-1] - yaw_of(b)[-1]) < 0.15
