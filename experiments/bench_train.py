@@ -20,7 +20,9 @@ import time
 import jax
 import jax.numpy as jnp
 
-METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
+import envs
+from experiments.provenance import atomic_write_json, manifest
+from htron_jax.train import METHODS, make_config, make_trainer
 
 
 def timed(fn, *args, repeats=3):
@@ -51,8 +53,6 @@ def bench_raw(env, batch, steps):
 
 
 def bench_method(env, method, batch, updates, episode_length):
-    from htron_jax.train import make_config, make_trainer
-
     trainer = make_trainer(env, make_config(method, episode_length=episode_length, num_updates=updates))
     keys = jax.random.split(jax.random.PRNGKey(1), batch)
     sigmas = jnp.full((batch,), 0.25)
@@ -64,12 +64,9 @@ def bench_method(env, method, batch, updates, episode_length):
 
 
 def main(argv=None):
-    import envs
-    from experiments.provenance import atomic_write_json, manifest
-
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--batches", default="1,6,24", help="comma-separated batch sizes (seeds x trajectories)")
-    p.add_argument("--scenario", default="goal", choices=["goal", "obstacles", "terrain"])
+    p.add_argument("--scenario", default="goal", choices=envs.SCENARIOS)
     p.add_argument("--backend", default="c", choices=["c", "mjx"])
     p.add_argument("--updates", type=int, default=2, help="policy updates (episodes) per timed training chunk")
     p.add_argument("--quick", action="store_true", help="batch 1 and 6, 100-step episodes: a smoke test")

@@ -23,19 +23,15 @@ the `env_steps_valid` column also gives the steps inside episodes.
 """
 
 import argparse
-import csv
 import dataclasses
 import json
 import os
-import platform
-import subprocess
-import sys
 import time
-from importlib import metadata
 
 import jax
 import numpy as np
 
+from experiments.provenance import atomic_savefig, atomic_write_csv, atomic_write_json, manifest
 from htron_jax import evaluate_action_fn, make_config, make_evaluate, make_trainer
 
 BRAX_STEPS_PER_TRAINING_STEP = 1024 * 5 * 32  # batch_size * unroll_length * num_minibatches
@@ -182,28 +178,6 @@ def _format(row):
     )
 
 
-def _git_commit():
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
-        commit = out.stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip() != ""
-        return commit, dirty
-    except (OSError, subprocess.CalledProcessError):
-        return "unavailable (no git or no commit yet)", None
-
-
-def _versions():
-    names = ["jax", "jaxlib", "brax", "flax", "optax", "numpy", "scipy", "matplotlib"]
-    versions = {}
-    for name in names:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    versions["python"] = platform.python_version()
-    return versions
-
-
 def _plot(rows, path, title):
     import matplotlib
 
@@ -225,7 +199,7 @@ def _plot(rows, path, title):
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -250,7 +224,6 @@ def _summary(rows):
 
 def main(argv=None):
     args = parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
     started = time.time()
     env = make_env(args)
     shim_used = _restore_device_put_replicated() if "brax" in args.methods else False
@@ -264,18 +237,10 @@ def main(argv=None):
             rows += seed_rows
 
     csv_path = os.path.join(args.out, "results.csv")
-    with open(csv_path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    atomic_write_csv(csv_path, rows)
     _plot(rows, os.path.join(args.out, "return_vs_env_steps.png"), f"PPO on {args.env} ({args.backend}), budget {args.budget}")
-    commit, dirty = _git_commit()
-    manifest = dict(
-        command=" ".join([sys.executable, "-m", "experiments.compare_brax_ppo"] + (sys.argv[1:] if argv is None else list(argv))),
-        git_commit=commit,
-        git_dirty=dirty,
-        seeds=args.seeds,
-        args=vars(args),
+    record = manifest(
+        config=vars(args), seeds=args.seeds, wall_time_s=time.time() - started,
         env=dict(name=args.env, backend=args.backend),
         budget_env_steps=args.budget,
         configs=configs,
@@ -290,15 +255,11 @@ def main(argv=None):
             if shim_used else "no compatibility shim needed",
         ],
         summary=_summary(rows),
-        versions=_versions(),
-        platform=dict(machine=platform.machine(), system=platform.system(), cpu_count=os.cpu_count(),
-                      devices=[str(d) for d in jax.devices()]),
-        wall_time_s=round(time.time() - started, 1),
+        outputs=["results.csv", "return_vs_env_steps.png"],
     )
-    with open(os.path.join(args.out, "manifest.json"), "w") as f:
-        json.dump(manifest, f, indent=2, default=str)
-    print(json.dumps(manifest["summary"], indent=2))
-    print(f"wrote {csv_path}, manifest.json, return_vs_env_steps.png in {manifest['wall_time_s']} s")
+    atomic_write_json(os.path.join(args.out, "manifest.json"), record)
+    print(json.dumps(record["summary"], indent=2))
+    print(f"wrote {csv_path}, manifest.json, return_vs_env_steps.png in {record['wall_time_s']} s")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,71 @@
+"""Manifests carry no machine paths, the command reads as retyped from the repo root, and
+"dirty" means one thing: uncommitted code under envs/, htron_jax/, experiments/."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+from experiments import provenance
+
+REPO = provenance.REPO_ROOT
+
+
+def strings(obj):
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield str(k)
+            yield from strings(v)
+    elif isinstance(obj, (list, tuple)):
+        for v in obj:
+            yield from strings(v)
+    elif isinstance(obj, str):
+        yield obj
+
+
+def test_manifest_has_no_absolute_paths(monkeypatch):
+    monkeypatch.setattr("sys.argv", [os.path.join(REPO, "experiments", "reproduce.py"), "fig2", "--out",
+                                     os.path.join(REPO, "results", "x")])
+    m = provenance.manifest(config={"out": os.path.join(REPO, "results", "fig2"), "tmp": "/tmp/scratch/b.json",
+                                    "nested": [{"file": REPO + "/envs/config.py"}], "root": REPO},
+                            seeds=[0], wall_time_s=0.0, outputs=[os.path.join(REPO, "results", "fig2", "a.csv")])
+    bad = [s for s in strings(m) if s.startswith("/") or REPO in s or os.path.realpath(REPO) in s]
+    assert bad == []
+    assert m["config"] == {"out": "results/fig2", "tmp": "<outside repo>/b.json",
+                           "nested": [{"file": "envs/config.py"}], "root": "."}
+    assert m["outputs"] == ["results/fig2/a.csv"]
+    assert "cwd" not in m or not os.path.isabs(m["cwd"])
+
+
+def test_command_line_is_repo_relative():
+    script = os.path.join(REPO, "experiments", "reproduce.py")
+    assert provenance.command_line([script, "fig2", "--quick"], main_module="experiments.reproduce") == \
+        "python -m experiments.reproduce fig2 --quick"
+    assert provenance.command_line([script, "fig2"]) == "python experiments/reproduce.py fig2"
+    assert provenance.command_line(["/usr/bin/tool", "--out", "/tmp/o.json"]) == "python tool --out <outside repo>/o.json"
+
+
+def _git(repo, *args):
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True,
+                   capture_output=True)
+
+
+def test_dirty_means_uncommitted_code_under_the_code_folders(tmp_path, monkeypatch):
+    for rel in ("envs/a.py", "README.md"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x = 1\n")
+    _git(tmp_path, "init", "-q")
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-qm", "init")
+    monkeypatch.setattr(provenance, "REPO_ROOT", str(tmp_path))
+    commit = provenance.git_state()[0]
+    assert len(commit) == 40 and provenance.git_state() == (commit, False)
+    (tmp_path / "README.md").write_text("edited\n")  # not code: still clean
+    (tmp_path / "htron_jax").mkdir()
+    (tmp_path / "htron_jax" / "notes.txt").write_text("untracked, not .py\n")
+    assert provenance.git_state() == (commit, False)
+    (tmp_path / "htron_jax" / "new.py").write_text("y = 2\n")  # untracked code: dirty
+    assert provenance.git_state() == (commit, True)
+    (tmp_path / "htron_jax" / "new.py").unlink()
+    (tmp_path / "envs" / "a.py").write_text("x = 2\n")  # tracked code changed: dirty
+    assert provenance.git_commit() == commit + "-dirty"
