@@ -1,0 +1,129 @@
+"""Fig. 2 (every method at sigma 0.25) and Fig. 3 (the Gaussian baselines at sigma 0.5):
+training curves per scenario, mean and 95% CI over seeds, plus the per-episode CSV and a
+summary of the last episodes."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import time
+
+import numpy as np
+
+from experiments.paper import (COLORS, LABELS, METHODS, SCENARIO_TITLES, SCENARIOS, env_config, out_dir,
+                               settings, sigma_for)
+from experiments.stats import mean_ci95, smooth
+from experiments.train_all import default_jobs, train_all
+from htron_jax.train import make_config
+
+CURVE_KEYS = ("return", "length", "success", "reached_goal", "steps_to_goal", "elevation_cost", "collisions", "flips")
+
+
+def curves_csv(results, figure):
+    """One row per (run, seed, sigma, training episode): every curve behind the figure."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    extra = sorted({k for r in results.values() for k in r.metrics if k.startswith("reward/")})
+    w.writerow(["figure", "scenario", "method", "sigma", "seed", "episode", *CURVE_KEYS, *extra])
+    for (method, scenario), r in results.items():
+        for i, seed in enumerate(r.spec.seeds):
+            for j, sigma in enumerate(r.spec.sigmas):
+                per = {k: r.metrics[k][i, j].reshape(-1) for k in (*CURVE_KEYS, *extra) if k in r.metrics}
+                for e in range(len(per["return"])):
+                    w.writerow([figure, scenario, method, sigma, seed, e + 1,
+                                *[f"{per[k][e]:.6g}" if k in per else "" for k in (*CURVE_KEYS, *extra)]])
+    return buf.getvalue()
+
+
+def episode_lengths(results):
+    """Control steps per training episode, per scenario, from the env configs trained on."""
+    return {sc: env_config(r.spec).episode_length for (_, sc), r in results.items()}
+
+
+def plot_curves(results, figure, path, window=5):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.provenance import atomic_savefig
+
+    lengths = episode_lengths(results)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    for ax, scenario in zip(axes, SCENARIOS):
+        for method in METHODS:
+            if (method, scenario) not in results:
+                continue
+            r = results[(method, scenario)]
+            ret = r.metrics["return"][:, 0].reshape(len(r.spec.seeds), -1)  # [seeds, episodes]
+            mean, half = mean_ci95(smooth(ret, window))
+            ep = np.arange(1, ret.shape[1] + 1)
+            label = f"{LABELS[method]} (σ={r.spec.sigmas[0]:g})"
+            lw = 2.4 if method == "htron" else 1.4
+            ax.plot(ep, mean, color=COLORS[method], lw=lw, label=label)
+            ax.fill_between(ep, mean - half, mean + half, color=COLORS[method], alpha=0.15, lw=0)
+        ax.set_title(SCENARIO_TITLES[scenario])
+        if scenario in lengths:
+            ax.set_xlabel(f"training episode ({lengths[scenario]} steps each)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(f"episode return (moving avg {window})")
+    axes[-1].legend(loc="best", fontsize=8)
+    n = len(next(iter(results.values())).spec.seeds)
+    fig.suptitle(f"{'Fig. 2' if figure == 'fig2' else 'Fig. 3'} reproduction: mean and 95% CI over {n} seeds")
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=120)
+    plt.close(fig)
+
+
+def summary_rows(results, last=20):
+    """Per run: mean return of each seed's last `last` episodes (mean, CI over seeds), success rate."""
+    rows = []
+    for (method, scenario), r in results.items():
+        ret = r.metrics["return"][:, 0].reshape(len(r.spec.seeds), -1)
+        succ = r.metrics["success"][:, 0].reshape(len(r.spec.seeds), -1)
+        tail = ret[:, -last:].mean(1)
+        m, h = mean_ci95(tail[:, None])
+        rows.append(dict(scenario=scenario, method=method, sigma=r.spec.sigmas[0],
+                         final_return_mean=float(m[0]), final_return_ci95=float(h[0]),
+                         final_success_rate=float(succ[:, -last:].mean()),
+                         train_wall_s=round(r.wall_time_s, 1)))
+    return rows
+
+
+def print_table(rows):
+    keys = list(rows[0])
+    print(" | ".join(keys))
+    for r in rows:
+        print(" | ".join(f"{r[k]:.3g}" if isinstance(r[k], float) else str(r[k]) for k in keys))
+
+
+def figure_curves(figure, quick, jobs=None):
+    """Train (or resume) the figure's sweeps; write curves.csv, summary.csv, the PNG and the manifest."""
+    from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+
+    t0 = time.time()
+    jobs = jobs or default_jobs()
+    results = train_all(figure, quick, jobs=jobs)
+    folder = out_dir(figure, quick)
+    atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
+    rows = summary_rows(results)
+    atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
+    plot_curves(results, figure, os.path.join(folder, f"{figure}.png"))
+    s = settings(quick)
+    spec = next(iter(results.values())).spec
+    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+        config={"figure": figure, "quick": quick, "jobs": jobs, "methods": METHODS, "scenarios": SCENARIOS,
+                "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
+                "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).num_envs
+                                        for (m, _), r in results.items()},
+                "episode_length": episode_lengths(results),
+                "env_overrides": dict(spec.env_overrides),
+                "run_keys": {f"{m}/{sc}": r.spec.key() for (m, sc), r in results.items()}},
+        seeds=s["seeds"], wall_time_s=time.time() - t0,
+        train_wall_time_s={f"{m}/{sc}": round(r.wall_time_s, 2) for (m, sc), r in results.items()},
+        resumed_updates={f"{m}/{sc}": r.resumed_from for (m, sc), r in results.items()},
+        outputs=["curves.csv", "summary.csv", f"{figure}.png"]))
+    print_table(rows)
+    print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
+    return results

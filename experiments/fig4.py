@@ -1,0 +1,107 @@
+"""Fig. 4: one episode's path per method (seed-0 policy, mean action) and per planner, drawn
+over each scenario's terrain, trees and walls."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from experiments.paper import COLORS, LABELS, METHODS, PLANNERS, SCENARIO_TITLES, SCENARIOS, out_dir, \
+    scenario_env, trainer_for
+from experiments.train_all import train_all
+
+EPISODE_RNG = 30_000
+
+
+def episode_xy(env, act_from_state, rng, steps):
+    """xy of the robot at each step of one episode from env.reset(rng), up to its end, under a
+    state -> action function (one jitted scan; steps after `done` are dropped)."""
+    def run(key):
+        def body(carry, _):
+            s, ended = carry
+            n = env.step(s, act_from_state(s))
+            n = jax.tree.map(lambda a, b: jnp.where(ended, a, b), s, n)
+            return (n, ended | (n.done > 0)), (n.pipeline_state.qpos[:2], ended)
+
+        _, (xy, ended) = jax.lax.scan(body, (env.reset(key), jnp.array(False)), None, steps)
+        return xy, ended
+
+    xy, ended = jax.jit(run)(rng)
+    return np.asarray(xy)[~np.asarray(ended)]
+
+
+def mean_action_fn(trainer, policy):
+    """The deterministic policy mean, projected onto the action box as the env side does in training."""
+    from htron_jax.distributions import project_inf_norm
+
+    bound = trainer.config.action_bound
+    return lambda s: project_inf_norm(trainer.policy_network.apply(policy, s.obs), bound)
+
+
+def draw_scenario(ax, fig, env, rng, paths):
+    import matplotlib.pyplot as plt
+
+    half = env.hfield.half_x
+    start, goal = np.array(env.config.start), np.array(env.config.goal)
+    lo = np.minimum(start, goal) - 12
+    hi = np.maximum(start, goal) + 12
+    im = ax.imshow(np.asarray(env.heights), origin="lower", extent=(-half, half, -half, half), cmap="terrain")
+    fig.colorbar(im, ax=ax, fraction=0.046, label="elevation (m)")
+    obst = jax.tree.map(np.asarray, env.reset(rng).info["obstacles"])
+    for (x, y), rad in zip(obst["tree_xy"], obst["tree_r"]):
+        ax.add_patch(plt.Circle((x, y), rad, color="darkgreen"))
+    for a, b in zip(obst["wall_a"], obst["wall_b"]):
+        ax.plot([a[0], b[0]], [a[1], b[1]], color="saddlebrown", lw=3)
+    for name, xy in paths.items():
+        ax.plot(xy[:, 0], xy[:, 1], color=COLORS[name], lw=2.2 if name == "htron" else 1.3, label=LABELS[name])
+    ax.plot(*start, "o", color="white", mec="k", ms=10, label="start")
+    ax.plot(*goal, "*", color="gold", mec="k", ms=16, label="goal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def fig4(quick, jobs=None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.provenance import atomic_savefig, atomic_write_json, manifest
+
+    t0 = time.time()
+    results = train_all("fig2", quick, jobs=jobs)
+    fig, axes = plt.subplots(1, 3, figsize=(18, 6))
+    rng = jax.random.PRNGKey(EPISODE_RNG)
+    for ax, scenario in zip(axes, SCENARIOS):
+        env = scenario_env([results[(m, scenario)].spec for m in METHODS])
+        paths = {}
+        for method in METHODS:
+            r = results[(method, scenario)]
+            trainer = trainer_for(r.spec, env)
+            policy = jax.tree.map(lambda x: x[0, 0], r.params["policy"])
+            paths[method] = episode_xy(env, mean_action_fn(trainer, policy), rng, trainer.config.episode_length)
+        try:
+            from htron_jax.planners import make_planner
+            planners = PLANNERS
+        except ImportError:  # the planners are optional
+            planners = ()
+        for name in planners:
+            paths[name] = episode_xy(env, make_planner(name, env), rng, env.config.episode_length)
+        draw_scenario(ax, fig, env, rng, paths)
+        ax.set_title(SCENARIO_TITLES[scenario] + " (seed-0 policies, mean action)")
+    axes[-1].legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    folder = out_dir("fig4", quick)
+    atomic_savefig(fig, os.path.join(folder, "fig4.png"), dpi=110)
+    plt.close(fig)
+    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+        config={"target": "fig4", "quick": quick, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
+                "actions": "policy mean, project_inf_norm onto the action bound; planners as they act"},
+        seeds=[0], wall_time_s=time.time() - t0, outputs=["fig4.png"]))
+    print(f"wrote {folder}/fig4.png")

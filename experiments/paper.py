@@ -1,0 +1,77 @@
+"""The paper's experimental setup, declared once: methods, scenarios, their labels and colours,
+seeds and updates (full and --quick), the sigma of each figure, and where results go.
+
+Methods come from `htron_jax.train.METHODS` and scenarios from `envs.SCENARIOS`; this module
+only adds what the figures need on top (names on the plots, colours, run sizes).
+"""
+
+from __future__ import annotations
+
+import os
+
+import envs
+from htron_jax.train import METHODS as _METHOD_CONFIGS
+from htron_jax.train import make_config, make_trainer
+
+METHODS = tuple(_METHOD_CONFIGS)  # htron, reinforce, ppo, trpo, ppo_cauchy, trpo_cauchy
+SCENARIOS = tuple(envs.SCENARIOS)
+PLANNERS = ("dwa", "ego_graph")
+GAUSSIAN = tuple(m for m in METHODS if make_config(m).distribution == "gaussian")  # Fig. 3's sigma 0.5
+LABELS = {"htron": "HTRON (ours)", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
+          "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "dwa": "DWA", "ego_graph": "Ego-graph"}
+COLORS = {"htron": "tab:red", "reinforce": "tab:blue", "ppo": "tab:green", "trpo": "tab:purple",
+          "ppo_cauchy": "tab:olive", "trpo_cauchy": "tab:brown", "dwa": "tab:gray", "ego_graph": "black"}
+SCENARIO_TITLES = {"goal": "(a) Goal reaching", "obstacles": "(b) Obstacle avoidance", "terrain": "(c) Uneven terrain"}
+
+# Paper, Fig. 2 caption: 300-step episodes, ~100-140 training episodes (30k-42k steps), 6 seeds.
+FULL = dict(seeds=(0, 1, 2, 3, 4, 5), num_updates=120, chunk_updates=10, eval_episodes_per_seed=17)
+QUICK = dict(seeds=(0, 1), num_updates=15, chunk_updates=5, eval_episodes_per_seed=10)
+ROOT = "results"
+
+
+def settings(quick: bool):
+    return QUICK if quick else FULL
+
+
+def out_dir(target: str, quick: bool):
+    return os.path.join(ROOT, "quick", target) if quick else os.path.join(ROOT, target)
+
+
+def checkpoint_dir():
+    return os.path.join(ROOT, "checkpoints")
+
+
+def sigma_for(method: str, figure: str) -> float:
+    """Fig. 2: sigma 0.25 for every method; Fig. 3: sigma 0.5 for the Gaussian baselines."""
+    return 0.5 if (figure == "fig3" and method in GAUSSIAN) else 0.25
+
+
+def run_spec(method, scenario, sigma, quick):
+    from experiments.runner import RunSpec
+
+    s = settings(quick)
+    return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
+                   num_updates=s["num_updates"], chunk_updates=s["chunk_updates"])
+
+
+def env_config(spec):
+    """The env config a sweep trained on (built without compiling an env)."""
+    return envs.NavConfig(scenario=spec.scenario, **dict(spec.env_overrides)).validate()
+
+
+def scenario_env(specs):
+    """The one env that the sweeps `specs` of a scenario trained on, built once to be shared by
+    every method and planner evaluated there; sweeps on different envs are an error."""
+    envs_of = {(s.scenario, s.env_overrides) for s in specs}
+    if len(envs_of) != 1:
+        raise ValueError(f"scenario_env: the sweeps must share one scenario and env, got {sorted(envs_of)}")
+    scenario, overrides = envs_of.pop()
+    return envs.make(f"htron_{scenario}", **dict(overrides))
+
+
+def trainer_for(spec, env):
+    """A sweep's trainer (its policy network and config) on an env built by `scenario_env`;
+    the same config as `runner.build`, without building a new env per method."""
+    config = make_config(spec.method, num_updates=spec.num_updates,
+                         episode_length=env.config.episode_length, **dict(spec.algo_overrides))
+    return make_trainer(env, config)
