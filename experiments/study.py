@@ -90,15 +90,9 @@ def slug(label):
 
 
 def write_csv(rows, path):
-    import io
+    from experiments.provenance import atomic_write_csv
 
-    from experiments.provenance import atomic_write_text
-
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
+    atomic_write_csv(path, rows)
 
 
 def read_csv(path):
@@ -190,7 +184,7 @@ def per_seed(episodes_csv):
 
 
 def learning_table(root, chosen):
-    from experiments.reproduce import mean_ci95
+    from experiments.stats import mean_ci95
 
     rows = []
     for label, *_ in chosen:
@@ -212,7 +206,7 @@ def plot_learning(rows, chosen, path):
     import matplotlib.pyplot as plt
 
     from experiments.provenance import atomic_savefig
-    from experiments.reproduce import COLORS, LABELS
+    from experiments.paper import COLORS, LABELS
 
     labels = [r[0] for r in chosen]
     keys = (("frac_halfway", "episodes reaching the halfway bump"), ("frac_goal", "episodes reaching the goal"),

@@ -231,7 +231,7 @@ def per_episode_csv(grid, cells, metrics_of, episode_column: str) -> str:
 def summary_rows(grid, cells, results, evals=None):
     """Per (cell, sigma, float values): mean and 95% CI over seeds of the last-LAST-episode return,
     the fractions of training episodes reaching the halfway bump and the goal."""
-    from experiments.reproduce import mean_ci95
+    from experiments.stats import mean_ci95
 
     rows = []
     for c, (cell, r) in enumerate(zip(cells, results)):
@@ -277,7 +277,7 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
 
 
 def parser():
-    from experiments.reproduce import default_jobs
+    from experiments.train_all import default_jobs
 
     p = argparse.ArgumentParser(prog="python -m experiments.sweep", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -298,8 +298,7 @@ def parser():
 
 
 def main(argv=None):
-    from experiments.provenance import atomic_write_json, atomic_write_text, manifest
-    from experiments.reproduce import write_rows_csv
+    from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
     p = parser()
@@ -324,7 +323,7 @@ def main(argv=None):
         atomic_write_text(os.path.join(out, "eval.csv"), per_episode_csv(grid, cells, evals, "eval_episode"))
         outputs.append("eval.csv")
     rows = summary_rows(grid, cells, results, evals)
-    write_rows_csv(rows, os.path.join(out, "summary.csv"))
+    atomic_write_csv(os.path.join(out, "summary.csv"), rows)
     fmt = {k: [g.format_value(x) for x in v] for k, v in grid.algo + grid.env}
     atomic_write_json(os.path.join(out, "manifest.json"), manifest(
         config={"methods": grid.methods, "scenarios": grid.scenarios, "sigmas": grid.sigmas,
