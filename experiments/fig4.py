@@ -7,7 +7,6 @@ import os
 import time
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from experiments.paper import COLORS, LABELS, METHODS, PLANNERS, SCENARIO_TITLES, SCENARIOS, out_dir, \
