@@ -165,9 +165,18 @@ def _inside_repo(path):
     return real == os.path.realpath(REPO_ROOT) or real.startswith(os.path.realpath(REPO_ROOT) + os.sep)
 
 
+# The code a process runs is the code on disk when it started: a commit made while a long run
+# is going must not be recorded as the commit that made its numbers.
+STARTED_AT = git_state()
+
+
 def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
-    """What a reader needs to trace a number back to the command that made it."""
-    state = git_state()
+    """What a reader needs to trace a number back to the command that made it. The commit is
+    the one checked out when this process started (see STARTED_AT); if HEAD moved while it ran,
+    the manifest says so in `git_commit_at_write`."""
+    state, now = STARTED_AT, git_state()
+    if now != state:
+        extra = {"git_commit_at_write": git_commit(now), **extra}
     cwd = os.getcwd()
     return portable({
         "command": command_line(),

@@ -12,6 +12,8 @@ train_all.py (the sweeps), stats.py (smoothing, CIs), fig1.py, fig2_fig3.py, tab
 
 from __future__ import annotations
 
+from experiments import provenance  # noqa: F401  (records the commit at process start)
+
 import argparse
 
 TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4")

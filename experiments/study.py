@@ -14,6 +14,8 @@ after a kill. The selection rules read planner and Gaussian-baseline rows only, 
 
 from __future__ import annotations
 
+from experiments import provenance  # noqa: F401  (records the commit at process start)
+
 import argparse
 import csv
 import json

@@ -19,6 +19,8 @@ metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and ma
 
 from __future__ import annotations
 
+from experiments import provenance  # noqa: F401  (records the commit at process start)
+
 import argparse
 import csv
 import dataclasses

@@ -16,6 +16,8 @@ Writes `results/brax_ppo/<env>/`: progress.csv (one row per Brax evaluation), fi
 
 from __future__ import annotations
 
+from experiments import provenance  # noqa: F401  (records the commit at process start)
+
 import argparse
 import ast
 import csv
