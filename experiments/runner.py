@@ -18,7 +18,7 @@ import itertools
 import json
 import os
 import time
-from typing import Callable, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -138,10 +138,43 @@ def check_float_grid(config, float_grid):
             config.replace(**{name: v}).validate()
 
 
-def build(spec: RunSpec):
-    env = envs.make(f"htron_{spec.scenario}", **dict(spec.env_overrides))
+def build_env(spec: RunSpec):
+    return envs.make(f"htron_{spec.scenario}", **dict(spec.env_overrides))
+
+
+def build(spec: RunSpec, env=None):
+    """(env, config, trainer) of `spec`; `env` (spec's own) may be given to share one between specs."""
+    env = build_env(spec) if env is None else env
     config = algo_config(spec.method, env.config.episode_length, spec.num_updates, dict(spec.algo_overrides))
     return env, config, make_trainer(env, config)
+
+
+def set_physics_threads(env, physics_threads: Optional[int]):
+    if physics_threads is not None and hasattr(env.physics, "set_threads"):
+        env.physics.set_threads(physics_threads)
+
+
+def batch_inputs(spec: RunSpec):
+    """(rngs, sigmas, {float field: values}, sharding) of the flat run batch, placed on the devices."""
+    names = [name for name, _ in spec.float_grid]
+    runs = spec.runs()
+    rngs = jnp.stack([jax.random.PRNGKey(r[0]) for r in runs])
+    sigmas = jnp.asarray([r[1] for r in runs], jnp.float32)
+    floats = {name: jnp.asarray([r[2 + i] for r in runs], jnp.float32) for i, name in enumerate(names)}
+    sharding = _batch_sharding(len(runs))
+    if sharding is not None:
+        rngs, sigmas, floats = jax.device_put((rngs, sigmas, floats), sharding)
+    return rngs, sigmas, floats, sharding
+
+
+def trainer_factory(env, config, trainer):
+    """trainer_for(values): the trainer of config.replace(**values) ({} keeps the built one)."""
+    return lambda values: make_trainer(env, config.replace(**values)) if values else trainer
+
+
+def by_runs(spec: RunSpec, tree):
+    """numpy leaves [n, ...] of the flat run batch -> [*spec.batch_shape, ...]."""
+    return jax.tree.map(lambda x: np.asarray(x).reshape(spec.batch_shape + x.shape[1:]), tree)
 
 
 def _batch_sharding(n: int):
@@ -182,68 +215,88 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
     its own compiled program and gives the numbers it gives alone.
     """
     spec.validate()
+    program = sweep_program(spec, physics_threads)
+    state, metrics, wall_s, resumed = train_in_chunks(
+        program, spec.num_updates, spec.chunk_updates, checkpoint_path(checkpoint_dir, spec.key()), progress,
+        stop_after_chunks, should_stop)
+    return SweepResult(spec, by_runs(spec, metrics), by_runs(spec, state.params), wall_s,
+                       (spec.num_updates - resumed) * program.steps_per_update, resumed)
+
+
+class Program(NamedTuple):
+    """A vmapped training program: `chunk(state, num) -> (state, metrics [n, num, ...])` from
+    `state` (the initial train state, leaves [n, ...]); each num compiles once, on first use."""
+
+    name: str
+    state: Any
+    chunk: Callable
+    steps_per_update: int  # env steps of one update over the whole batch
+    sharding: Any
+    env: Any  # the env it steps (e.g. to set its physics threads between calls)
+
+
+def sweep_program(spec: RunSpec, physics_threads: Optional[int] = None) -> Program:
+    """run_sweep's program: every (seed, sigma, *float values) of `spec`, vmapped."""
     env, config, trainer = build(spec)
     check_float_grid(config, spec.float_grid)
-    if physics_threads is not None and hasattr(env.physics, "set_threads"):
-        env.physics.set_threads(physics_threads)
-    names = [name for name, _ in spec.float_grid]
-    runs = spec.runs()
-    n = len(runs)
-    rngs = jnp.stack([jax.random.PRNGKey(r[0]) for r in runs])
-    sigmas = jnp.asarray([r[1] for r in runs], jnp.float32)
-    floats = {name: jnp.asarray([r[2 + i] for r in runs], jnp.float32) for i, name in enumerate(names)}
-    sharding = _batch_sharding(n)
-    if sharding is not None:
-        rngs, sigmas, floats = jax.device_put((rngs, sigmas, floats), sharding)
-
-    def trainer_for(values):  # values: {field: traced float}; {} keeps the statically built trainer
-        return make_trainer(env, config.replace(**values)) if values else trainer
-
+    set_physics_threads(env, physics_threads)
+    rngs, sigmas, floats, sharding = batch_inputs(spec)
+    trainer_for = trainer_factory(env, config, trainer)
     state = jax.jit(jax.vmap(lambda rng, sigma, values: trainer_for(values).init(rng, sigma)))(rngs, sigmas, floats)
 
     @functools.lru_cache(maxsize=None)
     def chunk_fn(num):
         return jax.jit(jax.vmap(lambda state, values: trainer_for(values).run(state, num_updates=num)))
 
-    done, chunks, resumed, wall_before = 0, [], 0, 0.0
-    ckpt = os.path.join(checkpoint_dir, spec.key() + ".msgpack") if checkpoint_dir else None
+    steps_per_update = env_steps_per_update(config, trainer.episode_length) * len(spec.runs())
+    return Program(f"{spec.method}/{spec.scenario}", state, lambda state, num: chunk_fn(num)(state, floats),
+                   steps_per_update, sharding, env)
+
+
+def checkpoint_path(checkpoint_dir: Optional[str], key: str) -> Optional[str]:
+    return os.path.join(checkpoint_dir, key + ".msgpack") if checkpoint_dir else None
+
+
+def train_in_chunks(program: Program, num_updates, chunk_updates, ckpt, progress=None, stop_after_chunks=None,
+                    should_stop=None):
+    """Run `program` until `num_updates` updates are done, resuming from and checkpointing to
+    `ckpt` (when not None) after every chunk (the train state and metrics may be any pytrees).
+
+    Returns (state, metrics [n, num_updates, ...], wall seconds over every process that worked
+    on it, updates restored from the checkpoint).
+    """
+    state, done, chunks, resumed, wall_before = program.state, 0, [], 0, 0.0
     if ckpt and os.path.exists(ckpt):
         with open(ckpt, "rb") as f:
             saved = serialization.msgpack_restore(f.read())
         state = serialization.from_state_dict(state, saved["state"])
-        if sharding is not None:
-            state = jax.device_put(state, sharding)
+        if program.sharding is not None:
+            state = jax.device_put(state, program.sharding)
         done = resumed = int(saved["done"])
         chunks = [saved["metrics"]] if done else []
         wall_before = float(saved.get("wall_s", 0.0))  # checkpoints older than this field: 0
 
-    steps_per_update = env_steps_per_update(config, trainer.episode_length) * n
+    def merged():
+        return jax.tree.map(lambda *c: np.concatenate(c, axis=1), *chunks)
+
     start = time.time()
     n_chunks = 0
-    while done < spec.num_updates:
-        num = min(spec.chunk_updates, spec.num_updates - done)
+    while done < num_updates:
+        num = min(chunk_updates, num_updates - done)
         t0 = time.time()
-        state, metrics = chunk_fn(num)(state, floats)
-        metrics = jax.tree.map(np.asarray, metrics)  # [n, num, num_envs]
-        chunks.append(metrics)
+        state, metrics = program.chunk(state, num)
+        chunks.append(jax.tree.map(np.asarray, metrics))  # [n, num, ...]
         done += num
         if ckpt:
-            merged = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
-            chunks = [merged]
+            chunks = [merged()]
             payload = {"done": done, "state": serialization.to_state_dict(jax.tree.map(np.asarray, state)),
-                       "metrics": merged, "wall_s": wall_before + time.time() - start}
+                       "metrics": chunks[0], "wall_s": wall_before + time.time() - start}
             atomic_write_bytes(ckpt, serialization.msgpack_serialize(payload))
         if progress:
-            progress(done, spec.num_updates, num * steps_per_update / max(time.time() - t0, 1e-9))
+            progress(done, num_updates, num * program.steps_per_update / max(time.time() - t0, 1e-9))
         n_chunks += 1
-        if stop_after_chunks is not None and n_chunks >= stop_after_chunks and done < spec.num_updates:
+        if stop_after_chunks is not None and n_chunks >= stop_after_chunks and done < num_updates:
             raise SweepStopped(f"stopped after {n_chunks} chunks (test hook)")
-        if should_stop is not None and done < spec.num_updates and should_stop():
-            raise SweepStopped(f"{spec.method}/{spec.scenario}: stopped after {done} updates (checkpointed)")
-
-    merged = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
-    shape = spec.batch_shape
-    metrics = {k: v.reshape(shape + v.shape[1:]) for k, v in merged.items()}
-    params = jax.tree.map(lambda x: np.asarray(x).reshape(shape + x.shape[1:]), state.params)
-    return SweepResult(spec, metrics, params, wall_before + time.time() - start,
-                       (spec.num_updates - resumed) * steps_per_update, resumed)
+        if should_stop is not None and done < num_updates and should_stop():
+            raise SweepStopped(f"{program.name}: stopped after {done} updates (checkpointed)")
+    return state, merged(), wall_before + time.time() - start, resumed

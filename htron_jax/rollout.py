@@ -18,6 +18,7 @@ Episode metrics follow Brax's convention (its wrappers sum `state.metrics` over 
   * `return` (sum of rewards over valid steps) and `length` (number of valid steps) are added.
 """
 
+import itertools
 import numbers
 from typing import Any, Callable, NamedTuple, Optional
 
@@ -92,32 +93,68 @@ def run_episodes(env, act: ActFn, rng, states, episode_length: int, action_bound
     Returns (Transition [episode_length, n, ...], final env state [n, ...]); with a `record` hook,
     `transitions.record` holds record(state after each step) stacked [episode_length, n, ...].
     """
-    num_episodes = states.done.shape[0]
-    states = _float_reward_done(states, num_episodes)
-
-    def step(state, rng):
-        valid = 1.0 - state.done
-        raw_action, log_prob, value = act(rng, state)
-        next_state = _float_reward_done(jax.vmap(env.step)(state, project_inf_norm(raw_action, action_bound)), num_episodes)
-        truncation = jnp.asarray(next_state.info.get("truncation", jnp.zeros((num_episodes,))), jnp.float32)
-        masked = lambda x: where_valid(valid, jnp.asarray(x, jnp.float32))  # noqa: E731
-        frozen = freeze_ended(state.done > 0, next_state, state)
-        transition = Transition(
-            obs=state.obs,
-            action=raw_action,
-            reward=masked(next_state.reward),
-            done=masked(next_state.done),
-            truncated=masked(truncation * next_state.done),
-            valid=valid,
-            log_prob=log_prob,
-            value=value,
-            metrics={k: masked(v) for k, v in next_state.metrics.items()},
-            record=None if record is None else record(frozen),  # frozen: the last state, NaN-free
-        )
-        return frozen, transition
-
-    final_state, transitions = jax.lax.scan(step, states, jax.random.split(rng, episode_length))
+    (transitions,), (final_state,) = run_episodes_together(env, (act,), (rng,), (states,), episode_length,
+                                                           (action_bound,), record)
     return transitions, final_state
+
+
+def run_episodes_together(env, acts, rngs, states, episode_length: int, action_bounds, record=None):
+    """Several groups of episodes (one per acting function) stepped in lockstep: `run_episodes`
+    of each group, but each step is ONE `jax.vmap(env.step)` over every group's envs.
+
+    Why: with a host-callback physics (the C backend) one call for all groups costs about what
+    one group's call costs. Group g acts on its own states with its own rng exactly as
+    `run_episodes(env, acts[g], rngs[g], states[g], ...)` would. Returns (tuple of Transition,
+    tuple of final states), one per group.
+    """
+    sizes = [s.done.shape[0] for s in states]
+    cuts = list(itertools.accumulate(sizes))[:-1]
+    states = tuple(_float_reward_done(s, n) for s, n in zip(states, sizes))
+
+    def join(trees):
+        return jax.tree_util.tree_map(lambda *xs: jnp.concatenate(xs), *trees) if len(trees) > 1 else trees[0]
+
+    def split(tree):
+        if not cuts:
+            return [tree]
+        leaves, treedef = jax.tree_util.tree_flatten(tree)
+        parts = [jnp.split(x, cuts) for x in leaves]
+        return [treedef.unflatten([p[g] for p in parts]) for g in range(len(sizes))]
+
+    def step(states, rngs):
+        valid = [1.0 - s.done for s in states]
+        acted = [act(rng, s) for act, rng, s in zip(acts, rngs, states)]  # (raw_action, log_prob, value) each
+        actions = [project_inf_norm(a[0], bound) for a, bound in zip(acted, action_bounds)]
+        next_states = split(jax.vmap(env.step)(join(states), join(actions)))
+        out = [_transition(s, _float_reward_done(ns, n), v, a, record)
+               for s, ns, n, v, a in zip(states, next_states, sizes, valid, acted)]
+        return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+    keys = tuple(jax.random.split(rng, episode_length) for rng in rngs)
+    final_states, transitions = jax.lax.scan(step, states, keys)
+    return transitions, final_states
+
+
+def _transition(state, next_state, valid, acted, record):
+    """(frozen next state, Transition) of one step of a group of episodes."""
+    raw_action, log_prob, value = acted
+    num_episodes = state.done.shape[0]
+    truncation = jnp.asarray(next_state.info.get("truncation", jnp.zeros((num_episodes,))), jnp.float32)
+    masked = lambda x: where_valid(valid, jnp.asarray(x, jnp.float32))  # noqa: E731
+    frozen = freeze_ended(state.done > 0, next_state, state)
+    transition = Transition(
+        obs=state.obs,
+        action=raw_action,
+        reward=masked(next_state.reward),
+        done=masked(next_state.done),
+        truncated=masked(truncation * next_state.done),
+        valid=valid,
+        log_prob=log_prob,
+        value=value,
+        metrics={k: masked(v) for k, v in next_state.metrics.items()},
+        record=None if record is None else record(frozen),  # frozen: the last state, NaN-free
+    )
+    return frozen, transition
 
 
 def reset_episodes(env, rng, num_episodes: int):
@@ -132,9 +169,17 @@ def collect_episodes(env, act: ActFn, rng, num_episodes: int, episode_length: in
     The rng is split (reset_rng, step_rng): the same rng gives every caller (any policy or
     planner) the same layouts and obstacles. Returns (Transition, final env state).
     """
-    reset_rng, step_rng = jax.random.split(rng)
-    states = reset_episodes(env, reset_rng, num_episodes)
-    return run_episodes(env, act, step_rng, states, episode_length, action_bound, record)
+    (transitions,), (final_state,) = collect_episodes_together(env, (act,), (rng,), (num_episodes,), episode_length,
+                                                               (action_bound,), record)
+    return transitions, final_state
+
+
+def collect_episodes_together(env, acts, rngs, nums, episode_length: int, action_bounds, record=None):
+    """`collect_episodes` of several (act, rng, num_episodes) groups, stepped in lockstep
+    (run_episodes_together). Returns (tuple of Transition, tuple of final env states)."""
+    split = [jax.random.split(rng) for rng in rngs]  # (reset_rng, step_rng) each, as collect_episodes
+    states = tuple(reset_episodes(env, k[0], n) for k, n in zip(split, nums))
+    return run_episodes_together(env, acts, tuple(k[1] for k in split), states, episode_length, action_bounds, record)
 
 
 def episode_metrics(transitions: Transition, final_state=None) -> dict:

@@ -3,6 +3,7 @@
     trainer = make_trainer(env, make_config('htron', num_updates=100))   # episode length: the env's
     state = trainer.init(rng, sigma)                         # pure
     state, metrics = trainer.run(state, num_updates=10)      # pure; num_updates is static
+    states, metrics = run_together(env, trainers, states, 10)  # several trainers, episodes stepped together
 
     train = make_train(env, config)                          # train(rng, sigma) -> (params, metrics)
     params, metrics = jax.jit(jax.vmap(jax.vmap(train, (None, 0)), (0, None)))(seeds, sigmas)
@@ -24,7 +25,7 @@ import jax
 from htron_jax import htron, ppo, reinforce, trpo
 from htron_jax.config import resolve_episode_length
 from htron_jax.rollout import collect_episodes, episode_metrics, from_action_fn
-from htron_jax.train_state import TrainState
+from htron_jax.train_state import TrainState, lockstep_update
 
 DEFAULT_SIGMA = 0.25  # the paper trains every method with sigma = 0.25 (Fig. 2), 0.5 in Fig. 3
 
@@ -87,6 +88,19 @@ def make_trainer(env, config, episode_length=None) -> Trainer:
 
     return Trainer(init=algorithm.init, run=run, update=algorithm.update, config=config,
                    policy_network=algorithm.policy_network, episode_length=episode_length, algorithm=algorithm)
+
+
+def run_together(env, trainers, train_states, num_updates: int):
+    """`trainer.run` of several trainers of one env at once: (tuple of TrainState, tuple of metrics).
+
+    Every update steps all trainers' episodes in lockstep, one env.step (one physics call) per
+    time step for all (train_state.lockstep_update); the numbers are each trainer's own `run`'s.
+    """
+    lengths = sorted({t.episode_length for t in trainers})
+    if len(lengths) != 1:
+        raise ValueError(f"run_together: the trainers' episode lengths differ: {lengths}")
+    update = lockstep_update(env, tuple(t.algorithm for t in trainers), lengths[0])
+    return jax.lax.scan(lambda states, _: update(states), tuple(train_states), None, length=num_updates)
 
 
 def make_train(env, config, episode_length=None) -> Callable:

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from htron_jax.rollout import collect_episodes, episode_metrics
+from htron_jax.rollout import collect_episodes, collect_episodes_together, episode_metrics
 
 
 @struct.dataclass
@@ -53,6 +53,8 @@ class Algorithm(NamedTuple):
     act: Callable  # TrainState -> rollout.ActFn of the current policy
     rollout_rng: Callable  # TrainState -> the rng `update` gives collect_episodes
     learn: Callable  # (TrainState, transitions, final_env_state) -> (TrainState, metrics)
+    episodes_per_update: int  # what `update` collects: episodes_per_update episodes ...
+    action_bound: Any  # ... with actions projected onto ||a||_inf <= action_bound
 
 
 def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_update: int, episode_length: int,
@@ -86,4 +88,22 @@ def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_
         return learn(state, transitions, final_env_state)
 
     return Algorithm(init=init, update=update, policy_network=policy_network, act=act, rollout_rng=rollout_rng,
-                     learn=learn)
+                     learn=learn, episodes_per_update=episodes_per_update, action_bound=action_bound)
+
+
+def lockstep_update(env, algorithms, episode_length: int) -> Callable:
+    """update(tuple of TrainState) -> (tuple of TrainState, tuple of metrics): each algorithm's
+    `update`, with every algorithm's episodes stepped together (rollout.collect_episodes_together:
+    one env.step, so one physics call, per time step for all of them). Each algorithm acts and
+    learns exactly as its own `update` would."""
+
+    def update(states):
+        transitions, finals = collect_episodes_together(
+            env, tuple(a.act(s) for a, s in zip(algorithms, states)),
+            tuple(a.rollout_rng(s) for a, s in zip(algorithms, states)),
+            tuple(a.episodes_per_update for a in algorithms), episode_length,
+            tuple(a.action_bound for a in algorithms))
+        out = [a.learn(s, t, f) for a, s, t, f in zip(algorithms, states, transitions, finals)]
+        return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+    return update

@@ -1,0 +1,87 @@
+"""One program for several methods (experiments/joint.py) gives each method exactly the numbers
+its own run_sweep gives, resumes bit-identically, and refuses specs that cannot share a program.
+Tiny configuration: 2 seeds, 16-step episodes, C physics."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+
+from experiments.joint import run_joint_sweep
+from experiments.runner import RunSpec, SweepStopped, run_sweep
+
+METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
+TINY = (("backend", "c"), ("episode_length", 16))
+
+
+def specs(scenario="goal", env_overrides=TINY, num_updates=3, chunk_updates=2, **kw):
+    return [RunSpec(m, scenario, seeds=(0, 1), num_updates=num_updates, chunk_updates=chunk_updates,
+                    env_overrides=env_overrides, **kw) for m in METHODS]
+
+
+def assert_same(a, b):
+    assert a.spec == b.spec
+    assert a.metrics.keys() == b.metrics.keys()
+    for k in a.metrics:
+        assert np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True), (a.spec.method, k)
+    la, lb = jax.tree_util.tree_leaves_with_path(a.params), jax.tree_util.tree_leaves_with_path(b.params)
+    assert [p for p, _ in la] == [p for p, _ in lb]
+    for (path, x), (_, y) in zip(la, lb):
+        assert np.array_equal(x, y), (a.spec.method, jax.tree_util.keystr(path))
+
+
+@pytest.fixture(scope="module")
+def separate():
+    return [run_sweep(spec) for spec in specs()]
+
+
+def test_joint_is_bit_identical_to_each_method_alone(separate):
+    joint = run_joint_sweep(specs())
+    assert [r.spec.method for r in joint] == list(METHODS)
+    for a, b in zip(joint, separate):
+        assert_same(a, b)
+        assert a.env_steps == b.env_steps == 3 * 16 * 2 and a.resumed_from == 0
+
+
+def test_joint_on_obstacles_with_a_sigma_grid_is_bit_identical():
+    lidar = TINY + (("n_beams", 36),)
+    two = [s for s in specs("obstacles", lidar, num_updates=2, sigmas=(0.25, 0.5)) if s.method in ("htron", "ppo")]
+    for a, b in zip(run_joint_sweep(two), [run_sweep(s) for s in two]):
+        assert_same(a, b)
+        assert a.metrics["return"].shape == (2, 2, 2, 1)
+
+
+def test_resume_after_a_stop_is_identical(tmp_path, separate):
+    with pytest.raises(SweepStopped, match="stopped after 1 chunks"):
+        run_joint_sweep(specs(), checkpoint_dir=str(tmp_path), stop_after_chunks=1)
+    (ckpt,) = tmp_path.glob("joint-goal-6-*.msgpack")
+    seen = []
+    resumed = run_joint_sweep(specs(), checkpoint_dir=str(tmp_path), progress=lambda *a: seen.append(a))
+    assert [d for d, _, _ in seen] == [3]  # only the last chunk was left to do
+    for a, b in zip(resumed, separate):
+        assert_same(a, b)
+        assert a.resumed_from == 2 and a.env_steps == 1 * 16 * 2 and a.wall_time_s > 0
+
+
+def test_should_stop_names_the_joint_program(tmp_path):
+    with pytest.raises(SweepStopped, match="joint/goal: stopped after 2 updates"):
+        run_joint_sweep(specs()[:2], checkpoint_dir=str(tmp_path), should_stop=lambda: True)
+
+
+@pytest.mark.parametrize("change, field", [
+    (dict(scenario="obstacles"), "scenario"),
+    (dict(seeds=(0, 2)), "seeds"),
+    (dict(sigmas=(0.5,)), "sigmas"),
+    (dict(num_updates=4), "num_updates"),
+    (dict(env_overrides=TINY + (("n_beams", 36),)), "env_overrides"),
+])
+def test_specs_that_differ_in_more_than_method_are_refused(change, field):
+    bad = specs()[:2]
+    bad[1] = RunSpec(**{**bad[1].__dict__, **change})
+    with pytest.raises(ValueError, match=f"differ only in method .*their {field} differ \\(htron: .*, reinforce: "):
+        run_joint_sweep(bad)
+    with pytest.raises(ValueError, match="a spec is repeated"):
+        run_joint_sweep([bad[0], bad[0]])
+    with pytest.raises(ValueError, match="no specs"):
+        run_joint_sweep([])
