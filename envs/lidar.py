@@ -131,7 +131,9 @@ def scan_components(position, rotation, obstacles, heights, half_x, half_y, n_be
     # matmul under vmap costs more on CPU than the whole obstacle cast.
     cos_a, sin_a = np.cos(ang).astype(np.float32)[:, None], np.sin(ang).astype(np.float32)[:, None]
     dirs3 = cos_a * rotation[:, 0] + sin_a * rotation[:, 1]
-    horiz = jnp.linalg.norm(dirs3[:, :2], axis=-1)
+    # elementwise, not jnp.linalg.norm: XLA CPU rounds that reduction differently at different
+    # batch sizes, and a scan must not depend on how many envs are stepped together
+    horiz = jnp.sqrt(dirs3[:, 0] * dirs3[:, 0] + dirs3[:, 1] * dirs3[:, 1])
     dirs2 = dirs3[:, :2] / jnp.maximum(horiz, 1e-6)[:, None]
     xy = position[:2]
     planar = jnp.minimum(

@@ -28,10 +28,11 @@ OUT = "results/bench/reproduce.json"
 
 
 def scenario_seconds(m):
-    """Training seconds per scenario (sums over methods; runs overlap when jobs > 1)."""
+    """Training seconds per scenario: keyed by scenario (one joint program per scenario and
+    sigma), or by method/scenario in manifests from before the joint programs (summed)."""
     out = {}
     for run, seconds in m.get("train_wall_time_s", {}).items():
-        scenario = run.split("/")[1]
+        scenario = run.split("/")[-1]
         out[scenario] = round(out.get(scenario, 0.0) + seconds, 1)
     return out
 

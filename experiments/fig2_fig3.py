@@ -87,7 +87,7 @@ def summary_rows(results, last=20):
         rows.append(dict(scenario=scenario, method=method, sigma=r.spec.sigmas[0],
                          final_return_mean=float(m[0]), final_return_ci95=float(h[0]),
                          final_success_rate=float(succ[:, -last:].mean()),
-                         train_wall_s=round(r.wall_time_s, 1)))
+                         joint_program_train_s=round(r.wall_time_s, 1)))
     return rows
 
 
@@ -96,6 +96,18 @@ def print_table(rows):
     print(" | ".join(keys))
     for r in rows:
         print(" | ".join(f"{r[k]:.3g}" if isinstance(r[k], float) else str(r[k]) for k in keys))
+
+
+def program_seconds(results):
+    """Training seconds per scenario: each (scenario, sigma) is one joint program whose time all
+    its methods share, so each program is counted once."""
+    seen, out = set(), {}
+    for (_, scenario), r in results.items():
+        key = (scenario, r.spec.sigmas)
+        if key not in seen:
+            seen.add(key)
+            out[scenario] = round(out.get(scenario, 0.0) + r.wall_time_s, 2)
+    return out
 
 
 def figure_curves(figure, quick, jobs=None):
@@ -121,7 +133,7 @@ def figure_curves(figure, quick, jobs=None):
                 "env_overrides": dict(spec.env_overrides),
                 "run_keys": {f"{m}/{sc}": r.spec.key() for (m, sc), r in results.items()}},
         seeds=s["seeds"], wall_time_s=time.time() - t0,
-        train_wall_time_s={f"{m}/{sc}": round(r.wall_time_s, 2) for (m, sc), r in results.items()},
+        train_wall_time_s=program_seconds(results),
         resumed_updates={f"{m}/{sc}": r.resumed_from for (m, sc), r in results.items()},
         outputs=["curves.csv", "summary.csv", f"{figure}.png"]))
     print_table(rows)

@@ -27,7 +27,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true",
                         help="2 seeds x 15 episodes per run (fig2: 154 s measured on 2 cores): a first look, not the paper's setup")
     parser.add_argument("--jobs", type=int, default=None,
-                        help=f"training sweeps run at once (default {default_jobs()} here: min(4, CPU count)); "
+                        help=f"joint training programs (one per scenario and sigma) run at once (default {default_jobs()}); "
                              "results do not depend on it")
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:

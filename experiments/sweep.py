@@ -279,7 +279,7 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
 
 
 def parser():
-    from experiments.train_all import default_jobs
+    default_jobs = lambda: max(1, min(4, os.cpu_count() or 1))  # noqa: E731  (one program per cell)
 
     p = argparse.ArgumentParser(prog="python -m experiments.sweep", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

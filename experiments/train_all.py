@@ -1,6 +1,8 @@
-"""Every (method, scenario) training sweep of a figure, run (or resumed) in a pool of threads
-under one tqdm bar. Fig. 2, Table 1 and Fig. 4 share the same trained policies through the
-checkpoints, so whichever runs first trains them."""
+"""Every training sweep of a figure, run (or resumed) under one tqdm bar: one program per
+(scenario, sigma) that steps all its methods' episodes in one physics call
+(`experiments.joint.run_joint_sweep`; results identical to one program per method). Fig. 2,
+Table 1 and Fig. 4 share the same trained policies through the checkpoints, so whichever runs
+first trains them."""
 
 from __future__ import annotations
 
@@ -9,31 +11,39 @@ import sys
 
 from experiments.paper import METHODS, SCENARIOS, checkpoint_dir, run_spec, settings, sigma_for
 
-# Relative cost of a run (measured on 2 cores): the lidar makes obstacles the slowest scenario,
-# PPO/TRPO updates cost more than Reinforce's. Longest first keeps the worker threads busy;
-# the order never changes a result.
+# Relative cost of a scenario (measured on 2 cores): the lidar makes obstacles the slowest.
+# Longest first; the order never changes a result.
 _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
-_METHOD_COST = {"trpo": 1.3, "trpo_cauchy": 1.3, "ppo": 1.3, "ppo_cauchy": 1.3, "htron": 1.0, "reinforce": 1.0}
 
 
 def default_jobs():
-    """Sweeps run at once: 2 on 2 cores (faster than one at a time there: one program's
-    physics overlaps the other's XLA work and compiles), at most 4."""
-    return max(1, min(4, os.cpu_count() or 1))
+    """Programs run at once: 1. A joint program already keeps both cores busy (all physics
+    threads are its own); two at once measured slower (results/bench/joint.json)."""
+    return 1
+
+
+def groups_of(figure, quick, methods, scenarios):
+    """{(scenario, sigmas): [RunSpec, ...]}: the specs that can share one joint program."""
+    groups = {}
+    for scenario in scenarios:
+        for method in methods:
+            spec = run_spec(method, scenario, sigma_for(method, figure), quick)
+            groups.setdefault((scenario, spec.sigmas), []).append(spec)
+    return groups
 
 
 def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jobs=None):
     """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
 
-    Each sweep is one jitted program (seeds vmapped); `jobs` of them run at once in threads,
-    each C physics pool then gets cpu_count // jobs threads. Results do not depend on `jobs`.
+    `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
+    cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
     """
     import threading
     from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 
     from tqdm import tqdm
 
-    from experiments.runner import run_sweep
+    from experiments.joint import run_joint_sweep
 
     s = settings(quick)
     n_seeds = len(s["seeds"])
@@ -41,49 +51,49 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
     physics_threads = max(1, (os.cpu_count() or 1) // jobs)
-    runs = [(m, sc) for sc in scenarios for m in methods]
-    order = sorted(runs, key=lambda r: -_SCENARIO_COST.get(r[1], 1.0) * _METHOD_COST.get(r[0], 1.0))
-    bar = tqdm(total=len(runs) * s["num_updates"] * n_seeds, unit="ep",
+    groups = groups_of(figure, quick, methods, scenarios)
+    order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
+    bar = tqdm(total=len(methods) * len(scenarios) * s["num_updates"] * n_seeds, unit="ep",
                dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
     lock, stop, running, rates = threading.Lock(), threading.Event(), [], {}
 
-    def one(run):
-        method, scenario = run
-        spec = run_spec(method, scenario, sigma_for(method, figure), quick)
-        seen = {"done": 0}
-        name = f"{scenario}/{method}"
+    def one(key):
+        specs, seen = groups[key], {"done": 0}
+        name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}"
+        per_update = n_seeds * len(specs)
 
         def cb(done, total, steps_per_s):
             with lock:
-                bar.update((done - seen["done"]) * n_seeds)
+                bar.update((done - seen["done"]) * per_update)
                 seen["done"] = done
                 rates[name] = steps_per_s
-                bar.set_postfix(steps_s=f"{sum(rates[r] for r in running if r in rates):,.0f}")
+                bar.set_postfix(steps_s=f"{sum(rates.values()):,.0f}")
 
         with lock:
             running.append(name)
             bar.set_description(" + ".join(running))
         try:
-            result = run_sweep(spec, checkpoint_dir(), progress=cb, physics_threads=physics_threads,
-                               should_stop=stop.is_set)
+            results = run_joint_sweep(specs, checkpoint_dir(), progress=cb, physics_threads=physics_threads,
+                                      should_stop=stop.is_set)
         finally:
             with lock:
                 running.remove(name)
                 rates.pop(name, None)
                 bar.set_description(" + ".join(running))
         with lock:
-            bar.update((spec.num_updates - seen["done"]) * n_seeds)  # runs restored from a checkpoint
-        return result
+            bar.update((specs[0].num_updates - seen["done"]) * per_update)  # restored from a checkpoint
+        return results
 
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="sweep")
-    futures = {run: pool.submit(one, run) for run in order}
+    futures = {key: pool.submit(one, key) for key in order}
     try:
         done, _ = wait(futures.values(), return_when=FIRST_EXCEPTION)
         for f in done:
             f.result()  # re-raise the first failure
-        return {run: futures[run].result() for run in runs}
+        out = {(r.spec.method, key[0]): r for key, f in futures.items() for r in f.result()}
+        return {(m, sc): out[(m, sc)] for sc in scenarios for m in methods}
     except BaseException:
-        stop.set()  # running sweeps stop after their current chunk (it is checkpointed)
+        stop.set()  # running programs stop after their current chunk (it is checkpointed)
         for f in futures.values():
             f.cancel()
         raise
