@@ -241,7 +241,12 @@ def r4_results(root, chosen):
     from experiments.study_rules import r4_gaussian_as_described
 
     rows = read_csv(os.path.join(root, "learning.csv"))
-    return {label: r4_gaussian_as_described([r for r in rows if r["reading"] == label]) for label, *_ in chosen}
+    out = {}
+    for label, _, _, methods in chosen:  # a reading that applies to some methods leaves the others literal
+        mine = [r for r in rows if r["reading"] == label]
+        mine += [r for r in rows if r["reading"] == "literal" and r["method"] not in methods]
+        out[label] = r4_gaussian_as_described(mine)
+    return out
 
 
 def learnability_folder(root, label):
