@@ -310,6 +310,8 @@ def stage_select(quick):
     lines += ["", "R4 (Gaussian baselines as described) per reading:"]
     lines += [f"- {k}: {'pass' if v['pass'] else 'fail'} {v}" for k, v in r4.items()]
     lines += ["", "R3 (learnable: PPO at 10x budget) where run:"] + [f"- {k}: {v}" for k, v in r3.items()]
+    if not r3:
+        lines.append("- not run: R3 is checked only on readings that pass R4, and none did")
     lines += ["", f"Chosen learning reading: **{reading or 'none (no reading passes R4 and R3)'}**"]
     selection = {"planner_axes": chosen_env, "reading": reading, "r4": r4, "r3": r3}
     atomic_write_json(os.path.join(s["root"], "selection.json"), selection)
