@@ -31,7 +31,6 @@ import os
 import re
 import shlex
 import sys
-import threading
 import time
 
 import numpy as np
@@ -152,58 +151,17 @@ def default_out(grid: Grid) -> str:
 
 
 def run_all(cells, checkpoint_dir, jobs: int):
-    """Run (or resume) every cell, `jobs` programs at once in threads, under one tqdm bar.
-    Each C physics pool gets cpu_count // jobs threads; results do not depend on `jobs`."""
-    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+    """Run (or resume) every cell, `jobs` programs at once (experiments.thread_pool)."""
+    from experiments.thread_pool import Task, run_in_threads
 
-    from tqdm import tqdm
+    def task(cell):
+        def run(progress, physics_threads, should_stop):
+            return run_sweep(cell.spec, checkpoint_dir, progress=progress, physics_threads=physics_threads,
+                             should_stop=should_stop)
 
-    physics_threads = max(1, (os.cpu_count() or 1) // jobs)
-    per_update = [len(c.spec.runs()) * c.episodes_per_update for c in cells]
-    bar = tqdm(total=sum(c.spec.num_updates * k for c, k in zip(cells, per_update)), unit="ep",
-               dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
-    lock, stop, running, rates = threading.Lock(), threading.Event(), [], {}
+        return Task(cell.label, len(cell.spec.runs()) * cell.episodes_per_update, cell.spec.num_updates, run)
 
-    def one(i):
-        cell, name, seen = cells[i], cells[i].label, {"done": 0}
-
-        def cb(done, total, steps_per_s):
-            with lock:
-                bar.update((done - seen["done"]) * per_update[i])
-                seen["done"] = done
-                rates[name] = steps_per_s
-                bar.set_postfix(steps_s=f"{sum(rates.values()):,.0f}")
-
-        with lock:
-            running.append(name)
-            bar.set_description(" + ".join(running))
-        try:
-            result = run_sweep(cell.spec, checkpoint_dir, progress=cb, physics_threads=physics_threads,
-                               should_stop=stop.is_set)
-        finally:
-            with lock:
-                running.remove(name)
-                rates.pop(name, None)
-                bar.set_description(" + ".join(running))
-        with lock:
-            bar.update((cell.spec.num_updates - seen["done"]) * per_update[i])  # restored from a checkpoint
-        return result
-
-    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="sweep")
-    futures = [pool.submit(one, i) for i in range(len(cells))]
-    try:
-        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
-        for f in done:
-            f.result()  # re-raise the first failure
-        return [f.result() for f in futures]
-    except BaseException:
-        stop.set()  # running programs stop after their current chunk (it is checkpointed)
-        for f in futures:
-            f.cancel()
-        raise
-    finally:
-        pool.shutdown(wait=True)
-        bar.close()
+    return run_in_threads([task(c) for c in cells], jobs)
 
 
 def run_axes(grid: Grid, cell: Cell):
