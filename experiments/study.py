@@ -47,13 +47,16 @@ def along(d):
 
 
 # scenario -> [(axis, [(label, env overrides), ...])], literal first (protocol table order)
+RANDOM_LAYOUT = ("layout", [("fixed", {}), ("random", {"randomize_start_goal": True})])  # amendment 2
 PLANNER_AXES = {
     "goal": [("start heading", [("sideways", {}), ("facing", {"start_yaw": FACING})]),
-             ("goal distance", [("20.1 m", {}), ("10 m", {"goal_xy": along(10)}), ("5 m", {"goal_xy": along(5)})])],
+             ("goal distance", [("20.1 m", {}), ("10 m", {"goal_xy": along(10)}), ("5 m", {"goal_xy": along(5)})]),
+             RANDOM_LAYOUT],
     "obstacles": [("obstacle density", [("20 trees 6 walls", {}), ("10 trees 3 walls", dict(n_trees=10, n_walls=3)),
                                         ("5 trees 2 walls", dict(n_trees=5, n_walls=2)),
-                                        ("30 trees 9 walls", dict(n_trees=30, n_walls=9))])],
-    "terrain": [("terrain bumps", [(str(n), {} if n == 40 else {"terrain_bumps": n}) for n in (40, 80, 120, 160)])],
+                                        ("30 trees 9 walls", dict(n_trees=30, n_walls=9))]), RANDOM_LAYOUT],
+    "terrain": [("terrain bumps", [(str(n), {} if n == 40 else {"terrain_bumps": n}) for n in (40, 80, 120, 160)]),
+                RANDOM_LAYOUT],
 }
 # (label, --env assignments, --algo assignments, methods); literal first, then the protocol's order
 READINGS = [
@@ -65,6 +68,9 @@ READINGS = [
     ("start facing goal", [f"start_yaw={FACING:.6f}"], [], METHODS),
     ("phi 10", [], ["grad_clip=10"], ("htron", "reinforce")),
     ("lr 1e-2", [], ["learning_rate=1e-2"], METHODS),
+    # amendment 2 (results/study/protocol.md)
+    ("init pytorch + facing", [f"start_yaw={FACING:.6f}"], ["network_init=pytorch"], METHODS),
+    ("random layouts", ["randomize_start_goal=true"], [], METHODS),
 ]
 
 
@@ -164,6 +170,10 @@ def stage_learning(quick, jobs=None):
 
     s = settings(quick)
     for label, env_args, algo_args, methods in readings(quick):
+        done = reading_folder(s["root"], label)
+        if all(os.path.exists(os.path.join(done, f)) for f in ("episodes.csv", "manifest.json")):
+            print(f"== reading: {label} (complete; its manifest names the commit that made it)", flush=True)
+            continue
         argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", s["seeds"], "--sigmas", "0.25",
                 "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
         argv += (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else [])
