@@ -175,7 +175,8 @@ class HtronNavEnv(Env):
                              sense["roll"], sense["pitch"])
         reward = sum(terms.values())
 
-        ep = {k: state.info[k] for k in self._fresh_episode_info(info["d0"])}
+        fresh = self._fresh_episode_info(info["d0"])
+        ep = {k: state.info[k] for k in fresh}
         collided = (sense["min_obstacle"] <= cfg.d_collision) if cfg.scenario == "obstacles" else jnp.array(False)
         flipped = sense["tilt"] >= cfg.flip_angle
         half = self.hfield.half_x - 2.0
@@ -220,7 +221,6 @@ class HtronNavEnv(Env):
             "counted_success": jnp.where(success_loss, 0.0, jnp.maximum(ep["counted_success"], success_gain * 1.0)),
             "failed": jnp.maximum(ep["failed"], (collided | flipped).astype(jnp.float32)),
         }
-        fresh = self._fresh_episode_info(info["d0"])
         info.update(jax.tree.map(lambda f, n: jnp.where(done, f, n), fresh, ep_next))
         return state.replace(pipeline_state=strong_float32(pstate), obs=obs, reward=strong_float32(reward),
                              done=done.astype(jnp.float32), metrics=strong_float32(metrics),
