@@ -44,6 +44,11 @@ class NavConfig:
     # Robot command scaling
     max_speed: float = 1.0  # m/s at |v| = 1 (Husky A200 max 1.0 m/s)
     max_yaw_rate: float = 1.0  # rad/s at |omega| = 1
+    # How the normalised linear command a[0] in [-1, 1] maps to a speed (the paper gives the range
+    # of a, not the map): "symmetric" v = a[0] max_speed (reverse allowed); "forward"
+    # v = (a[0] + 1) / 2 max_speed in [0, max_speed], a forward-speed command. Planners drive
+    # forward only, so they behave the same under both.
+    linear_command: str = "symmetric"
     track_factor: float = 3.0  # effective / geometric track in the skid-steer mapping
     # Rewards (Eqs. 3-5)
     beta_goal: float = 10.0  # beta_g: goal bump height (halfway bump is beta_g / 2)
@@ -74,6 +79,8 @@ class NavConfig:
             fail(f"scenario must be one of {SCENARIOS}, got {self.scenario!r}")
         if self.sigma_goal_units not in ("d0", "m"):
             fail(f"sigma_goal_units must be 'd0' or 'm', got {self.sigma_goal_units!r}")
+        if self.linear_command not in ("symmetric", "forward"):
+            fail(f"linear_command must be 'symmetric' or 'forward', got {self.linear_command!r}")
         if self.goal_distance_obs not in ("raw", "d0"):
             fail(f"goal_distance_obs must be 'raw' or 'd0', got {self.goal_distance_obs!r}")
         if self.backend not in ("mjx", "c"):

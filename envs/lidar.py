@@ -9,7 +9,6 @@ passes below the ground: we march `samples` points along it and interpolate the 
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 

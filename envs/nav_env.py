@@ -127,7 +127,7 @@ class HtronNavEnv(Env):
             "d0": d0,
             "obstacles": obstacles,
             "truncation": jnp.zeros(()),
-            **self._fresh_episode_info(d0),
+            **self._fresh_episode_info(d0, self.rest_action()),
         }
         if cfg.randomize_terrain:
             info["heights"] = heights
@@ -138,14 +138,14 @@ class HtronNavEnv(Env):
         return State(strong_float32(pstate), obs, zero, zero, strong_float32(metrics), strong_float32(info))
 
     @staticmethod
-    def _fresh_episode_info(d0):
+    def _fresh_episode_info(d0, rest_action):
         """Per-episode counters and flags in `info`, as at a reset. `step` sets them back to
         these on `done`, as MuJoCo Playground envs do, because Brax's AutoResetWrapper only
         swaps `pipeline_state` and `obs` and keeps the rest of `info`."""
         zero = jnp.zeros(())
         return {
             "step": jnp.zeros((), jnp.int32),
-            "prev_action": jnp.zeros(2),
+            "prev_action": rest_action,  # nothing applied yet: the command that means standing still
             "prev_d_goal": d0,
             "elevation_sq": zero,  # running sum of dz^2 this episode
             "reached_goal": zero,
@@ -175,7 +175,7 @@ class HtronNavEnv(Env):
                              sense["roll"], sense["pitch"])
         reward = sum(terms.values())
 
-        fresh = self._fresh_episode_info(info["d0"])
+        fresh = self._fresh_episode_info(info["d0"], self.rest_action())
         ep = {k: state.info[k] for k in fresh}
         collided = (sense["min_obstacle"] <= cfg.d_collision) if cfg.scenario == "obstacles" else jnp.array(False)
         flipped = sense["tilt"] >= cfg.flip_angle
@@ -280,10 +280,27 @@ class HtronNavEnv(Env):
             names.append("stable")
         return names
 
+    def action_to_velocity(self, action):
+        """A normalised command in [-1, 1]^2 -> (v m/s, omega rad/s), per `linear_command`."""
+        cfg = self.config
+        lin = (action[0] + 1.0) / 2.0 if cfg.linear_command == "forward" else action[0]
+        return lin * cfg.max_speed, action[1] * cfg.max_yaw_rate
+
+    def velocity_to_action(self, v, omega):
+        """The inverse of `action_to_velocity`, clipped to [-1, 1]^2: how planners command speeds."""
+        cfg = self.config
+        lin = v / cfg.max_speed
+        lin = 2.0 * lin - 1.0 if cfg.linear_command == "forward" else lin
+        return jnp.clip(jnp.stack([lin, omega / cfg.max_yaw_rate]), -1.0, 1.0).astype(jnp.float32)
+
+    def rest_action(self):
+        """The command that means v = omega = 0."""
+        return self.velocity_to_action(jnp.zeros(()), jnp.zeros(()))
+
     def _wheel_speeds(self, action):
         """Skid-steer kinematics: (v, omega) -> wheel angular speeds (FL, RL, FR, RR)."""
         cfg = self.config
-        v, w = action[0] * cfg.max_speed, action[1] * cfg.max_yaw_rate
+        v, w = self.action_to_velocity(action)
         half_track = cfg.track_factor * robot.TRACK / 2
         left, right = (v - w * half_track) / robot.WHEEL_RADIUS, (v + w * half_track) / robot.WHEEL_RADIUS
         return jnp.array([left, left, right, right])

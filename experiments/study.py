@@ -71,6 +71,9 @@ READINGS = [
     # amendment 2 (results/study/protocol.md)
     ("init pytorch + facing", [f"start_yaw={FACING:.6f}"], ["network_init=pytorch"], METHODS),
     ("random layouts", ["randomize_start_goal=true"], [], METHODS),
+    # amendment 3
+    ("forward linear command", ["linear_command=forward"], [], METHODS),
+    ("forward + random layouts", ["linear_command=forward", "randomize_start_goal=true"], [], METHODS),
 ]
 
 
@@ -231,25 +234,27 @@ def learnability_folder(root, label):
 
 
 def stage_learnability(quick, jobs=None):
-    """R3 for the first reading (protocol order) that passes R4; the next one if it fails."""
+    """R3 for the first reading (protocol order) that passes R4; the next one if it fails. Also
+    on the literal reading, as evidence only (amendment 3): it fails R4, so it is never chosen."""
     from experiments import sweep
     from experiments.study_rules import r3_learnable
 
     s = settings(quick)
     r4, results = r4_results(s["root"], readings(quick)), {}
     for label, env_args, algo_args, _ in readings(quick):
-        if not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args):
+        diagnostic = label == "literal"
+        if not diagnostic and (not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args)):
             continue
         out = learnability_folder(s["root"], label)
         argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
                 "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
                 "--eval-episodes", str(s["eval_episodes"]), "--out", out]
         argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
-        print(f"== R3 on reading: {label}", flush=True)
+        print(f"== R3 on reading: {label}{' (evidence only)' if diagnostic else ''}", flush=True)
         sweep.main(argv)
         results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
         print(f"   {results[label]}", flush=True)
-        if results[label]["pass"]:
+        if results[label]["pass"] and not diagnostic:
             break
     from experiments.provenance import atomic_write_json
 
@@ -289,6 +294,8 @@ def stage_select(quick):
     lines += ["", "R3 (learnable: PPO at 10x budget) where run:"] + [f"- {k}: {v}" for k, v in r3.items()]
     if not r3:
         lines.append("- not run: R3 is checked only on readings that pass R4, and none did")
+    elif all(not r4.get(k, {}).get("pass") for k in r3):
+        lines.append("- (run on the literal reading as evidence only, amendment 3: no reading passes R4)")
     lines += ["", f"Chosen learning reading: **{reading or 'none (no reading passes R4 and R3)'}**"]
     selection = {"planner_axes": chosen_env, "reading": reading, "r4": r4, "r3": r3}
     atomic_write_json(os.path.join(s["root"], "selection.json"), selection)

@@ -78,6 +78,24 @@ def test_brax_registry_and_make_errors():
         envs.make("htron_obstacles", n_beams=700, lidar_terrain_stride=3)
     with pytest.raises(ValueError, match="randomize_terrain needs backend='mjx'"):
         envs.make("htron_goal", backend="c", randomize_terrain=True)
+    with pytest.raises(ValueError, match="linear_command must be 'symmetric' or 'forward', got 'back'"):
+        envs.make("htron_goal", linear_command="back")
+
+
+@pytest.mark.parametrize("mode", ["symmetric", "forward"])
+def test_linear_command_maps_the_box_to_speeds_and_back(mode):
+    """symmetric: v = a max_speed; forward: v = (a + 1) / 2 max_speed. Planners' inverse round-trips,
+    and a reset shows the standing-still command as the previous action."""
+    env = envs.make("htron_goal", backend="c", linear_command=mode, max_speed=0.8, max_yaw_rate=1.5)
+    a = jnp.array([[-1.0, -1.0], [0.0, 0.5], [1.0, 1.0]])
+    v, w = jax.vmap(env.action_to_velocity)(a)
+    expect_v = {"symmetric": [-0.8, 0.0, 0.8], "forward": [0.0, 0.4, 0.8]}[mode]
+    np.testing.assert_allclose(v, expect_v, atol=1e-6)
+    np.testing.assert_allclose(w, [-1.5, 0.75, 1.5], atol=1e-6)
+    np.testing.assert_allclose(jax.vmap(env.velocity_to_action)(v, w), a, atol=1e-6)
+    rest = {"symmetric": [0.0, 0.0], "forward": [-1.0, 0.0]}[mode]
+    np.testing.assert_array_equal(env.rest_action(), rest)
+    np.testing.assert_array_equal(env.reset(jax.random.PRNGKey(0)).obs[2:4], rest)
 
 
 def test_obstacles_random_per_reset_and_clear_of_start_goal():

@@ -6,12 +6,15 @@ module (fixtures) and the tests share them.
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 from env_helpers import GRID, env_on, xs
 
+import envs
 from envs.lidar import min_obstacle_distance
 from htron_jax.planners import evaluate_planner, make_planner, run_episodes
 from htron_jax.rollout import collect_episodes, episode_metrics
@@ -155,6 +158,20 @@ def test_act_jits_vmaps_and_stays_in_bounds(request, name, states_fixture):
     assert batched.shape == (EPISODES, 2) and np.all(np.isfinite(batched)) and np.all(np.abs(batched) <= 1.0)
     one = np.asarray(jax.jit(act)(jax.tree.map(lambda a: a[0], states)))
     np.testing.assert_allclose(one, batched[0], atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["dwa", "ego_graph"])
+def test_planners_command_the_same_speeds_under_either_linear_command(wall_env, wall_states, name):
+    """Planners drive forward only, so `linear_command='forward'` changes their actions' encoding,
+    not the velocities they ask for (so their study rows hold under both readings)."""
+    cfg = dict(dataclasses.asdict(wall_env.config), linear_command="forward")
+    forward = envs.make("htron_obstacles", **{k: v for k, v in cfg.items() if k != "scenario"})
+    speeds = []
+    for env in (wall_env, forward):
+        act = jax.jit(jax.vmap(make_planner(name, env)))
+        speeds.append(np.stack(jax.vmap(env.action_to_velocity)(act(wall_states))))
+    np.testing.assert_allclose(speeds[0], speeds[1], atol=1e-6)
+    assert np.all(speeds[0][0] >= 0)
 
 
 def test_unknown_planner_name_is_a_clear_error(wall_env):

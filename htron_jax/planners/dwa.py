@@ -34,7 +34,6 @@ where the literal version parks in front of the wall or creeps along it at ~0.1 
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from flax import struct
 
@@ -159,7 +158,6 @@ def make_dwa(env, config: DWAConfig | None = None):
         v_cmd = jnp.where(blocked, jnp.min(v), v[best])
         w_cmd = jnp.where(blocked, turn, omega[best])
         at_goal = jnp.linalg.norm(goal_xy) <= goal_radius
-        action = jnp.array([v_cmd / max_speed, w_cmd / max_yaw_rate])
-        return jnp.where(at_goal, jnp.zeros(2), action).astype(jnp.float32)
+        return jnp.where(at_goal, env.rest_action(), env.velocity_to_action(v_cmd, w_cmd))
 
     return act

@@ -168,8 +168,7 @@ def make_ego_graph(env, config: EgoGraphConfig | None = None):
         blocked = ~jnp.isfinite(cost[best])
         v_cmd = jnp.where(blocked, 0.0, speed)
         w_cmd = jnp.where(blocked, jnp.where(left_open, 1.0, -1.0) * env_cfg.max_yaw_rate, omega)
-        action = jnp.clip(jnp.array([v_cmd / env_cfg.max_speed, w_cmd / env_cfg.max_yaw_rate]), -1.0, 1.0)
         at_goal = jnp.linalg.norm(goal_xy) <= env_cfg.goal_radius
-        return jnp.where(at_goal, jnp.zeros(2), action).astype(jnp.float32)
+        return jnp.where(at_goal, env.rest_action(), env.velocity_to_action(v_cmd, w_cmd))
 
     return act
