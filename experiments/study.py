@@ -234,31 +234,36 @@ def learnability_folder(root, label):
 
 
 def stage_learnability(quick, jobs=None):
-    """R3 for the first reading (protocol order) that passes R4; the next one if it fails. Also
-    on the literal reading, as evidence only (amendment 3): it fails R4, so it is never chosen."""
+    """R3 for the first reading (protocol order) that passes R4; the next one if it fails. Then
+    on the literal reading, as evidence only (amendment 3): it fails R4, so it is never chosen.
+    learnability.json is rewritten after each run, so a finished run is kept if a later one dies."""
     from experiments import sweep
+    from experiments.provenance import atomic_write_json
     from experiments.study_rules import r3_learnable
 
     s = settings(quick)
     r4, results = r4_results(s["root"], readings(quick)), {}
-    for label, env_args, algo_args, _ in readings(quick):
-        diagnostic = label == "literal"
-        if not diagnostic and (not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args)):
-            continue
+
+    def run(label, env_args, algo_args, note=""):
         out = learnability_folder(s["root"], label)
         argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
                 "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
                 "--eval-episodes", str(s["eval_episodes"]), "--out", out]
         argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
-        print(f"== R3 on reading: {label}{' (evidence only)' if diagnostic else ''}", flush=True)
+        print(f"== R3 on reading: {label}{note}", flush=True)
         sweep.main(argv)
         results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
         print(f"   {results[label]}", flush=True)
-        if results[label]["pass"] and not diagnostic:
-            break
-    from experiments.provenance import atomic_write_json
+        atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+        return results[label]["pass"]
 
-    atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+    for label, env_args, algo_args, _ in readings(quick):
+        if label == "literal" or not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args):
+            continue
+        if run(label, env_args, algo_args):
+            break
+    literal = next(r for r in readings(quick) if r[0] == "literal")
+    run(literal[0], literal[1], literal[2], " (evidence only)")
 
 
 def eval_rows(path):

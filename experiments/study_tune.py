@@ -1,0 +1,74 @@
+"""The study's tuning stage (`results/study/protocol.md`, "Tuning"): every method the same.
+
+In the chosen reading, each of the six methods trains with learning rate in {1/3, 1, 3} x its
+own default (vmapped in one program per method), 120 episodes, seeds 100-105, goal scenario.
+Per method the learning rate whose last 20 training episodes reach the goal most often (mean
+over seeds) is kept; ties go to the highest mean last-20 return. The rule reads each method's
+own rows only, so HTRON's rows choose HTRON's learning rate and nothing else.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import numpy as np
+
+LR_FACTORS = (1 / 3, 1.0, 3.0)
+LAST = 20  # training episodes at the end of each run that the rule reads
+
+
+def lr_grid(method):
+    from htron_jax.train import make_config
+
+    base = make_config(method).learning_rate
+    return [float(f"{f * base:.4g}") for f in LR_FACTORS]
+
+
+def choose_learning_rate(rows, last=LAST):
+    """rows: one method's episode rows (seed, learning_rate, episode, reached_goal, return).
+    Returns (best learning rate, {lr: (mean last-`last` goal fraction, mean last-`last` return)})."""
+    runs = {}
+    for r in rows:
+        runs.setdefault((float(r["learning_rate"]), int(r["seed"])), []).append(
+            (int(r["episode"]), float(r["reached_goal"]) > 0, float(r["return"])))
+    scores = {}
+    for (lr, _), eps in sorted(runs.items()):
+        eps = sorted(eps)[-last:]
+        scores.setdefault(lr, []).append((np.mean([e[1] for e in eps]), np.mean([e[2] for e in eps])))
+    means = {lr: tuple(float(x) for x in np.mean(v, axis=0)) for lr, v in scores.items()}
+    best = max(means, key=lambda lr: means[lr])  # goal fraction first, then return
+    return best, means
+
+
+def stage_tune(settings, reading, jobs=None):
+    """Tune every method in `reading` = (label, env args, algo args); writes tuning.json/.md."""
+    from experiments import sweep
+    from experiments.provenance import atomic_write_json, atomic_write_text
+    from experiments.study import METHODS, read_csv, slug, write_manifest
+
+    t0, root = time.time(), settings["root"]
+    label, env_args, algo_args = reading
+    chosen, lines = {}, [f"# Tuning in the chosen reading: {label}", "",
+                         "Learning rate in {1/3, 1, 3} x each method's default; kept: the highest mean "
+                         f"fraction of the last {LAST} training episodes reaching the goal (ties: last-{LAST} return).", ""]
+    for method in METHODS:
+        out = os.path.join(root, "tuning", slug(label), method)
+        argv = ["--methods", method, "--scenarios", "goal", "--seeds", settings["seeds"], "--sigmas", "0.25",
+                "--updates", str(settings["updates"]), "--out", out,
+                "--algo", "learning_rate=" + ",".join(map(str, lr_grid(method))), *algo_args]
+        argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
+        print(f"== tuning {method}: learning rates {lr_grid(method)}", flush=True)
+        sweep.main(argv)
+        best, means = choose_learning_rate(read_csv(os.path.join(out, "episodes.csv")))
+        chosen[method] = {"learning_rate": best, "by_learning_rate": {str(k): v for k, v in means.items()}}
+        lines.append(f"- {method}: **{best:g}** " + ", ".join(
+            f"{lr:g}: goal {g:.3f}, return {r:.1f}" for lr, (g, r) in means.items()))
+    atomic_write_json(os.path.join(root, "tuning.json"), {"reading": label, "methods": chosen})
+    atomic_write_text(os.path.join(root, "tuning.md"), "\n".join(lines) + "\n")
+    write_manifest(root, "tune", {"reading": label, "env": env_args, "algo": algo_args,
+                                  "factors": list(LR_FACTORS), "last_episodes": LAST},
+                   list(range(100, 106)), t0, ["tuning.json", "tuning.md", "tuning/*/"])
+    print("\n".join(lines))
+    return json.loads(json.dumps(chosen))
