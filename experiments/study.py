@@ -74,6 +74,13 @@ READINGS = [
     # amendment 3
     ("forward linear command", ["linear_command=forward"], [], METHODS),
     ("forward + random layouts", ["linear_command=forward", "randomize_start_goal=true"], [], METHODS),
+    # amendment 4: pairs on top of the one reading that passed R4
+    ("forward + random + init pytorch", ["linear_command=forward", "randomize_start_goal=true"],
+     ["network_init=pytorch"], METHODS),
+    ("forward + random + d_goal / d0", ["linear_command=forward", "randomize_start_goal=true",
+                                        "goal_distance_obs=d0"], [], METHODS),
+    ("forward + random + sigma_g 0.1 d0", ["linear_command=forward", "randomize_start_goal=true",
+                                           "sigma_goal=0.1"], [], METHODS),
 ]
 
 
@@ -246,12 +253,15 @@ def stage_learnability(quick, jobs=None):
 
     def run(label, env_args, algo_args, note=""):
         out = learnability_folder(s["root"], label)
-        argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
-                "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
-                "--eval-episodes", str(s["eval_episodes"]), "--out", out]
-        argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
-        print(f"== R3 on reading: {label}{note}", flush=True)
-        sweep.main(argv)
+        if not all(os.path.exists(os.path.join(out, f)) for f in ("eval.csv", "manifest.json")):
+            argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
+                    "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
+                    "--eval-episodes", str(s["eval_episodes"]), "--out", out]
+            argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
+            print(f"== R3 on reading: {label}{note}", flush=True)
+            sweep.main(argv)
+        else:
+            print(f"== R3 on reading: {label}{note} (complete; its manifest names the commit that made it)")
         results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
         print(f"   {results[label]}", flush=True)
         atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
