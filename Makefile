@@ -44,19 +44,19 @@ bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench_reproduce
 
 reproduce-fig2: $(STAMP)
-	$(VPY) -m experiments.reproduce fig2 $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.reproduce fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
 reproduce-fig3: $(STAMP)
-	$(VPY) -m experiments.reproduce fig3 $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.reproduce fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
 reproduce-table1: $(STAMP)
-	$(VPY) -m experiments.reproduce table1 $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.reproduce table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
 reproduce-fig1: $(STAMP)
 	$(VPY) -m experiments.reproduce fig1
 
 reproduce-fig4: $(STAMP)
-	$(VPY) -m experiments.reproduce fig4 $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.reproduce fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

@@ -21,22 +21,24 @@ from envs import brax_compat  # noqa: F401  (restores jax.device_put_replicated 
 
 from envs.config import SCENARIOS, NavConfig
 from envs.nav_env import HtronNavEnv
+from envs.presets import PRESETS, preset_overrides
 
 ENV_NAMES = {f"htron_{s}": s for s in SCENARIOS}
 
 
-def make(name: str, **overrides) -> HtronNavEnv:
+def make(name: str, preset: str = "literal", **overrides) -> HtronNavEnv:
     """Build an env by name (`htron_goal`, `htron_obstacles`, `htron_terrain`, or the bare
-    scenario name) with `NavConfig` overrides; unknown names/options raise a clear error."""
+    scenario name) from a preset (`envs.presets`: "literal" or the study's "calibrated") with
+    `NavConfig` overrides on top; unknown names/presets/options raise a clear error."""
     scenario = ENV_NAMES.get(name, name if name in SCENARIOS else None)
     if scenario is None:
         raise ValueError(f"unknown env {name!r}; available: {sorted(ENV_NAMES)}")
     if "scenario" in overrides:
         raise TypeError("pass the scenario through the env name, not as an override")
-    return HtronNavEnv(scenario=scenario, **overrides)
+    return HtronNavEnv(scenario=scenario, preset=preset, **overrides)
 
 
 for _name, _scenario in ENV_NAMES.items():
     brax_envs.register_environment(_name, functools.partial(HtronNavEnv, _scenario))
 
-__all__ = ["make", "HtronNavEnv", "NavConfig", "ENV_NAMES", "SCENARIOS"]
+__all__ = ["make", "HtronNavEnv", "NavConfig", "ENV_NAMES", "SCENARIOS", "PRESETS", "preset_overrides"]

@@ -35,9 +35,10 @@ import numpy as np
 from brax.envs.base import Env, State
 
 from envs import layout, lidar, robot, terrain
-from envs.config import NavConfig
+from envs.config import SCENARIOS, NavConfig
 from envs.geometry import quat_to_mat, roll_pitch_yaw, strong_float32, wrap_angle
 from envs.physics import make_physics
+from envs.presets import preset_overrides
 from envs.rewards import reward_terms
 
 __all__ = ["HtronNavEnv", "reward_terms"]
@@ -50,7 +51,11 @@ LEVEL_RADIUS_M = 1.0  # ... within this radius (the robot footprint, 0.6 m, with
 class HtronNavEnv(Env):
     """A skid-steer robot on heightfield terrain. See the module docstring for the MDP."""
 
-    def __init__(self, scenario: str = "goal", **overrides):
+    def __init__(self, scenario: str = "goal", preset: str = "literal", **overrides):
+        if scenario not in SCENARIOS:
+            raise ValueError(f"NavConfig: scenario must be one of {SCENARIOS}, got {scenario!r}")
+        overrides = {**preset_overrides(preset, scenario), **overrides}  # explicit options win
+        self.preset = preset
         known = {f.name for f in dataclasses.fields(NavConfig)}
         unknown = sorted(set(overrides) - known)
         if unknown:

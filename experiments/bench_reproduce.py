@@ -4,7 +4,8 @@
 
 It does not re-run anything: each `make reproduce-*` records its wall time in its own
 manifest (results/<target>/manifest.json, results/quick/<target>/ for QUICK=1); this gathers
-them beside the speed targets of issue 3 (full Fig. 2 <= 20 min, goal 10; QUICK=1 ~2 min),
+them beside the speed targets of issue 3 (full Fig. 2 <= 20 min, goal 10; QUICK=1 ~2 min) and
+issue 9 (the study <= 60 min, QUICK=1 <= 5 min),
 with each run's git commit, date, device and whether it started from scratch. A run that
 resumed from checkpoints is listed but not compared with the targets: its time is partial.
 Targets whose manifest is absent here (e.g. results/quick/ is not committed) keep the entry
@@ -25,6 +26,10 @@ TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     "quick/fig2": ("results/quick/fig2/manifest.json", None, 120),
 }
 OUT = "results/bench/reproduce.json"
+# The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min). It runs in stages and,
+# across protocol amendments, in several invocations, so the full study's time is the sum of its
+# stage runs' manifests (each sweep folder's own, plus planners and select), one entry per run.
+STUDY = {"study": ("results/study", 3600), "quick/study": ("results/quick/study", 300)}
 
 
 def scenario_seconds(m):
@@ -62,6 +67,29 @@ def entry(m, allowed, aimed):
     return e
 
 
+def study_entry(root, allowed):
+    """The study's wall time: the sum over its stage runs, listed with their commits."""
+    paths = [os.path.join(root, f"manifest_{stage}.json") for stage in ("planners", "select", "tune")]
+    for sub in ("learning", "learnability", "tuning"):
+        for folder, _, files in sorted(os.walk(os.path.join(root, sub))):
+            paths += [os.path.join(folder, "manifest.json")] if "manifest.json" in files else []
+    parts = {}
+    for path in paths:
+        if os.path.exists(path):
+            with open(path) as f:
+                m = json.load(f)
+            parts[os.path.relpath(path, root)] = {"wall_time_s": round(m["wall_time_s"], 1),
+                                                  "git_commit": m["git_commit"], "date_utc": m["date_utc"]}
+    if not parts:
+        return None
+    total = round(sum(p["wall_time_s"] for p in parts.values()), 1)
+    return {"wall_time_s": total, "wall_time_min": round(total / 60, 1), "from_scratch": True,
+            f"meets_limit_{allowed}s": total <= allowed,
+            "note": "sum of the stage runs' own wall times (the study ran in several invocations)",
+            "command": "make study" + (" QUICK=1" if "quick" in root else ""), "runs": parts,
+            "git_commit": max(parts.values(), key=lambda p: p["date_utc"])["git_commit"]}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=OUT, help=f"where to write (default {OUT})")
@@ -77,7 +105,14 @@ def main(argv=None):
                 runs[name] = entry(json.load(f), allowed, aimed)
         elif name in previous:
             runs[name] = {**previous[name], "note": f"{path} absent at this collection; entry kept from the previous one"}
-    report = manifest(config={"collects": {k: v[0] for k, v in TARGETS.items()}}, seeds=[], wall_time_s=0.0)
+    for name, (root, allowed) in STUDY.items():
+        e = study_entry(root, allowed)
+        if e is not None:
+            runs[name] = e
+        elif name in previous:
+            runs[name] = {**previous[name], "note": f"{root} absent at this collection; entry kept from the previous one"}
+    collects = {**{k: v[0] for k, v in TARGETS.items()}, **{k: v[0] + "/**/manifest*.json" for k, v in STUDY.items()}}
+    report = manifest(config={"collects": collects}, seeds=[], wall_time_s=0.0)
     report["runs"] = runs
     atomic_write_json(args.out, report)
     for name, e in runs.items():

@@ -110,14 +110,14 @@ def program_seconds(results):
     return out
 
 
-def figure_curves(figure, quick, jobs=None):
+def figure_curves(figure, quick, jobs=None, preset="literal"):
     """Train (or resume) the figure's sweeps; write curves.csv, summary.csv, the PNG and the manifest."""
     from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
     jobs = jobs or default_jobs()
-    results = train_all(figure, quick, jobs=jobs)
-    folder = out_dir(figure, quick)
+    results = train_all(figure, quick, jobs=jobs, preset=preset)
+    folder = out_dir(figure, quick, preset)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
     atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
@@ -125,7 +125,7 @@ def figure_curves(figure, quick, jobs=None):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "jobs": jobs, "methods": METHODS, "scenarios": SCENARIOS,
+        config={"figure": figure, "quick": quick, "preset": preset, "jobs": jobs, "methods": METHODS, "scenarios": SCENARIOS,
                 "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update
                                         for (m, _), r in results.items()},

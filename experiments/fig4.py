@@ -41,12 +41,13 @@ def draw_scenario(ax, fig, env, rng, paths):
     import matplotlib.pyplot as plt
 
     half = env.hfield.half_x
-    start, goal = np.array(env.config.start), np.array(env.config.goal)
+    first = env.reset(rng)  # the episode drawn (its own start and goal under random layouts)
+    start, goal = np.asarray(first.pipeline_state.qpos[:2]), np.asarray(first.info["goal"])
     lo = np.minimum(start, goal) - 12
     hi = np.maximum(start, goal) + 12
     im = ax.imshow(np.asarray(env.heights), origin="lower", extent=(-half, half, -half, half), cmap="terrain")
     fig.colorbar(im, ax=ax, fraction=0.046, label="elevation (m)")
-    obst = jax.tree.map(np.asarray, env.reset(rng).info["obstacles"])
+    obst = jax.tree.map(np.asarray, first.info["obstacles"])
     for (x, y), rad in zip(obst["tree_xy"], obst["tree_r"]):
         ax.add_patch(plt.Circle((x, y), rad, color="darkgreen"))
     for a, b in zip(obst["wall_a"], obst["wall_b"]):
@@ -61,7 +62,7 @@ def draw_scenario(ax, fig, env, rng, paths):
     ax.set_ylabel("y (m)")
 
 
-def fig4(quick, jobs=None):
+def fig4(quick, jobs=None, preset="literal"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,7 +71,7 @@ def fig4(quick, jobs=None):
     from experiments.provenance import atomic_savefig, atomic_write_json, manifest
 
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs)
+    results = train_all("fig2", quick, jobs=jobs, preset=preset)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     rng = jax.random.PRNGKey(EPISODE_RNG)
     for ax, scenario in zip(axes, SCENARIOS):
@@ -94,11 +95,11 @@ def fig4(quick, jobs=None):
         ax.set_title(SCENARIO_TITLES[scenario] + " (seed-0 policies, mean action)")
     axes[-1].legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    folder = out_dir("fig4", quick)
+    folder = out_dir("fig4", quick, preset)
     atomic_savefig(fig, os.path.join(folder, "fig4.png"), dpi=110)
     plt.close(fig)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "fig4", "quick": quick, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
+        config={"target": "fig4", "quick": quick, "preset": preset, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
                 "actions": "policy mean, project_inf_norm onto the action bound; planners as they act"},
         seeds=[0], wall_time_s=time.time() - t0, outputs=["fig4.png"]))
     print(f"wrote {folder}/fig4.png")

@@ -28,13 +28,23 @@ FULL = dict(seeds=(0, 1, 2, 3, 4, 5), num_updates=120, chunk_updates=10, eval_ep
 QUICK = dict(seeds=(0, 1), num_updates=15, chunk_updates=5, eval_episodes_per_seed=10)
 ROOT = "results"
 
+# Presets (envs/presets.py): the env side per scenario, and here the algorithm side per method
+# (the study's tuned learning rates, results/study/tuning.md). `make reproduce-fig2` runs
+# DEFAULT_PRESET; PRESET=literal (or --preset literal) runs the paper read literally.
+PRESETS = tuple(envs.PRESETS)
+ALGO_PRESETS = {"literal": {}}
+DEFAULT_PRESET = "literal"
+
 
 def settings(quick: bool):
     return QUICK if quick else FULL
 
 
-def out_dir(target: str, quick: bool):
-    return os.path.join(ROOT, "quick", target) if quick else os.path.join(ROOT, target)
+def out_dir(target: str, quick: bool, preset: str = "literal"):
+    """results/<target> for the literal preset, results/<preset>/<target> otherwise; --quick
+    under results/quick/."""
+    parts = (["quick"] if quick else []) + ([] if preset == "literal" else [preset]) + [target]
+    return os.path.join(ROOT, *parts)
 
 
 def checkpoint_dir():
@@ -46,12 +56,23 @@ def sigma_for(method: str, figure: str) -> float:
     return 0.5 if (figure == "fig3" and method in GAUSSIAN) else 0.25
 
 
-def run_spec(method, scenario, sigma, quick):
+def check_preset(preset):
+    if preset not in PRESETS or preset not in ALGO_PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; available: {sorted(set(PRESETS) & set(ALGO_PRESETS))}")
+    return preset
+
+
+def run_spec(method, scenario, sigma, quick, preset="literal"):
+    """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
+    written out in the spec (so its key and manifest name every value)."""
     from experiments.runner import RunSpec
 
     s = settings(quick)
+    env = tuple(sorted(envs.preset_overrides(check_preset(preset), scenario).items()))
+    algo = tuple(sorted(ALGO_PRESETS[preset].get(method, {}).items()))
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
-                   num_updates=s["num_updates"], chunk_updates=s["chunk_updates"])
+                   num_updates=s["num_updates"], chunk_updates=s["chunk_updates"],
+                   env_overrides=(("backend", "c"),) + env, algo_overrides=algo)
 
 
 def env_config(spec):

@@ -20,6 +20,7 @@ TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4")
 
 
 def main(argv=None):
+    from experiments.paper import DEFAULT_PRESET, PRESETS, check_preset
     from experiments.train_all import default_jobs
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -29,17 +30,21 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=None,
                         help=f"joint training programs (one per scenario and sigma) run at once (default {default_jobs()}); "
                              "results do not depend on it")
+    parser.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESETS,
+                        help=f"env and algorithm preset (default {DEFAULT_PRESET!r}: the one results/study/ selected; "
+                             "'literal': the paper read literally); non-literal results go to results/<preset>/")
     args = parser.parse_args(argv)
+    check_preset(args.preset)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.target in ("fig2", "fig3"):
         from experiments.fig2_fig3 import figure_curves
 
-        figure_curves(args.target, args.quick, args.jobs)
+        figure_curves(args.target, args.quick, args.jobs, args.preset)
     elif args.target == "table1":
         from experiments.table1 import table1
 
-        table1(args.quick, args.jobs)
+        table1(args.quick, args.jobs, args.preset)
     elif args.target == "fig1":
         from experiments.fig1 import fig1
 
@@ -47,7 +52,7 @@ def main(argv=None):
     else:
         from experiments.fig4 import fig4
 
-        fig4(args.quick, args.jobs)
+        fig4(args.quick, args.jobs, args.preset)
 
 
 if __name__ == "__main__":

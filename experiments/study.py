@@ -4,7 +4,8 @@
     python -m experiments.study learning      # one-axis-at-a-time readings, all six methods (goal)
     python -m experiments.study learnability  # R3: PPO at 10x budget on the first reading passing R4
     python -m experiments.study select        # apply the rules; writes selection.json and .md
-    python -m experiments.study all           # the four in order (make study; QUICK=1 for --quick)
+    python -m experiments.study tune          # every method's learning rate in the chosen reading
+    python -m experiments.study all           # the five in order (make study; QUICK=1 for --quick)
 
 Every stage writes CSVs, PNGs and a manifest under `results/study/` (`results/quick/study/` with
 --quick, a smoke test, not evidence). Training goes through the sweep CLI (`experiments.sweep`),
@@ -322,7 +323,7 @@ def stage_select(quick):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "all"])
+    p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "tune", "all"])
     p.add_argument("--quick", action="store_true", help="tiny sizes under results/quick/study: a smoke test")
     p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
     args = p.parse_args(argv)
@@ -341,6 +342,10 @@ def main(argv=None):
         stage_learnability(args.quick, args.jobs)
     if args.stage in ("select", "all"):
         stage_select(args.quick)
+    if args.stage in ("tune", "all"):
+        from experiments.study_tune import stage_tune_chosen
+
+        stage_tune_chosen(args.quick, args.jobs)
     print(f"study stage {args.stage} done in {time.time() - t0:.0f} s")
 
 

@@ -72,3 +72,17 @@ def stage_tune(settings, reading, jobs=None):
                    list(range(100, 106)), t0, ["tuning.json", "tuning.md", "tuning/*/"])
     print("\n".join(lines))
     return json.loads(json.dumps(chosen))
+
+
+def stage_tune_chosen(quick, jobs=None):
+    """The protocol's tuning, in the reading `select` chose; nothing when it chose none."""
+    from experiments.study import readings, settings
+
+    s = settings(quick)
+    with open(os.path.join(s["root"], "selection.json")) as f:
+        label = json.load(f)["reading"]
+    if label is None:
+        print("tune: no reading was chosen (selection.md), so nothing is tuned")
+        return None
+    _, env_args, algo_args, _ = next(r for r in readings(quick) if r[0] == label)
+    return stage_tune(s, (label, env_args, algo_args), jobs)

@@ -82,11 +82,11 @@ def table_markdown(rows):
     return "\n".join(lines) + "\n"
 
 
-def table1(quick, jobs=None):
+def table1(quick, jobs=None, preset="literal"):
     from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs)
+    results = train_all("fig2", quick, jobs=jobs, preset=preset)
     s = settings(quick)
     rows = []
     for scenario in SCENARIOS:
@@ -99,11 +99,11 @@ def table1(quick, jobs=None):
                                   success_rate_mean_action_pct=round(100 * float(np.mean(mean_act["success"] > 0.5)), 2)))
         for name, m in evaluate_planners(env, len(s["seeds"]) * s["eval_episodes_per_seed"]).items():
             rows.append(table_row(scenario, name, m, success_rate_mean_action_pct=float("nan")))
-    folder = out_dir("table1", quick)
+    folder = out_dir("table1", quick, preset)
     atomic_write_csv(os.path.join(folder, "table1.csv"), rows)
     atomic_write_text(os.path.join(folder, "table1.md"), table_markdown(rows))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "table1", "quick": quick, "policies_from": "fig2 sweeps (sigma 0.25)",
+        config={"target": "table1", "quick": quick, "preset": preset, "policies_from": "fig2 sweeps (sigma 0.25)",
                 "episodes_per_seed": s["eval_episodes_per_seed"], "eval_seeds": "PRNGKey(10000 + seed)",
                 "success": "goal reached (d <= 1 m) with no collision and no flip",
                 "avg_trajectory_length": "steps to first reach the goal, over successful episodes",

@@ -20,17 +20,17 @@ def default_jobs():
     return 1
 
 
-def groups_of(figure, quick, methods, scenarios):
+def groups_of(figure, quick, methods, scenarios, preset="literal"):
     """{(scenario, sigmas): [RunSpec, ...]}: the specs that can share one joint program."""
     groups = {}
     for scenario in scenarios:
         for method in methods:
-            spec = run_spec(method, scenario, sigma_for(method, figure), quick)
+            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset)
             groups.setdefault((scenario, spec.sigmas), []).append(spec)
     return groups
 
 
-def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jobs=None):
+def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jobs=None, preset="literal"):
     """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
@@ -40,7 +40,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
     from experiments.thread_pool import Task, run_in_threads
 
     n_seeds = len(settings(quick)["seeds"])
-    groups = groups_of(figure, quick, methods, scenarios)
+    groups = groups_of(figure, quick, methods, scenarios, preset)
     order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
 
     def task(key):

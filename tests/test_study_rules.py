@@ -66,3 +66,34 @@ def test_reading_choice_follows_the_protocol_order():
     assert choose_reading(["literal", "init", "obs"], r4, {"init": {"pass": False}, "obs": {"pass": True}}) == "obs"
     assert choose_reading(["literal", "init", "obs"], r4, {"init": {"pass": True}, "obs": {"pass": True}}) == "init"
     assert choose_reading(["literal", "init", "obs"], r4, {}) is None
+
+
+def _episodes(lr, seed, goals, returns):
+    return [dict(seed=seed, learning_rate=lr, episode=i, reached_goal=g, **{"return": r})
+            for i, (g, r) in enumerate(zip(goals, returns))]
+
+
+def test_tuning_keeps_the_learning_rate_reaching_the_goal_most_often_at_the_end():
+    from experiments.study_tune import choose_learning_rate
+
+    # lr 0.1 reaches the goal early only (the rule reads the last 20 episodes); lr 0.01 late.
+    early = _episodes(0.1, 0, [1] * 30 + [0] * 20, [50] * 50)
+    late = _episodes(0.01, 0, [0] * 40 + [1] * 10, [1] * 50)
+    best, means = choose_learning_rate(early + late)
+    assert best == 0.01 and means[0.01] == (0.5, 1.0) and means[0.1] == (0.0, 50.0)
+
+
+def test_tuning_ties_go_to_the_higher_final_return_averaged_over_seeds():
+    from experiments.study_tune import choose_learning_rate
+
+    rows = (_episodes(1e-3, 0, [0] * 25, [10] * 25) + _episodes(1e-3, 1, [0] * 25, [30] * 25)
+            + _episodes(3e-3, 0, [0] * 25, [15] * 25) + _episodes(3e-3, 1, [0] * 25, [15] * 25))
+    best, means = choose_learning_rate(rows)
+    assert best == 1e-3 and means[1e-3] == (0.0, 20.0)
+
+
+def test_tuning_grid_is_a_third_one_and_three_times_each_default():
+    from experiments.study_tune import lr_grid
+
+    assert lr_grid("ppo") == [1e-4, 3e-4, 9e-4]
+    assert lr_grid("htron") == [float(f"{1e-3 / 3:.4g}"), 1e-3, 3e-3]
