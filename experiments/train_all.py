@@ -39,9 +39,20 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
     from experiments.joint import run_joint_sweep
     from experiments.thread_pool import Task, run_in_threads
 
+    from experiments.joint import checkpoint_complete
+
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset)
     order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
+    # A group whose runs all sit in a finished Fig. 2 program (Fig. 3's sigma-0.25 methods) is
+    # loaded from it: the joint program gives each run exactly what it gives alone, so training
+    # the group again would repeat those runs bit for bit.
+    fig2 = groups_of("fig2", quick, methods, scenarios, preset) if figure != "fig2" else {}
+    wanted = {key: {s.key() for s in groups[key]} for key in groups}
+    for key in groups:
+        cover = fig2.get(key)
+        if cover and wanted[key] <= {s.key() for s in cover} and checkpoint_complete(cover, checkpoint_dir()):
+            groups[key] = cover
 
     def task(key):
         specs = groups[key]
@@ -54,5 +65,6 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
         return Task(name, n_seeds * len(specs), specs[0].num_updates, run)
 
     results = run_in_threads([task(k) for k in order], jobs or default_jobs())
-    out = {(r.spec.method, key[0]): r for key, group in zip(order, results) for r in group}
+    out = {(r.spec.method, key[0]): r for key, group in zip(order, results) for r in group
+           if r.spec.key() in wanted[key]}
     return {(m, sc): out[(m, sc)] for sc in scenarios for m in methods}

@@ -105,3 +105,23 @@ def test_specs_that_differ_in_more_than_method_are_refused(change, field):
         run_joint_sweep([bad[0], bad[0]])
     with pytest.raises(ValueError, match="no specs"):
         run_joint_sweep([])
+
+
+def test_fig3_loads_its_sigma_025_runs_from_a_finished_fig2_program(tmp_path, monkeypatch):
+    """Fig. 3's HTRON (sigma 0.25) is Fig. 2's run: once Fig. 2's program has finished, Fig. 3
+    loads it instead of training it again; its Gaussian baselines (sigma 0.5) still train."""
+    from experiments import train_all as ta
+
+    def tiny(method, scenario, sigma, quick, preset="literal"):
+        return RunSpec(method, scenario, seeds=(0,), sigmas=(sigma,), num_updates=2, chunk_updates=2,
+                       env_overrides=TINY)
+
+    monkeypatch.setattr(ta, "run_spec", tiny)
+    monkeypatch.setattr(ta, "checkpoint_dir", lambda: str(tmp_path))
+    kw = dict(methods=("htron", "reinforce"), scenarios=("goal",))
+    fig2 = ta.train_all("fig2", True, **kw)
+    fig3 = ta.train_all("fig3", True, **kw)
+    assert fig3[("htron", "goal")].resumed_from == 2, "must be loaded, not retrained"
+    assert_same(fig3[("htron", "goal")], fig2[("htron", "goal")])
+    baseline = fig3[("reinforce", "goal")]
+    assert baseline.spec.sigmas == (0.5,) and baseline.resumed_from == 0
