@@ -39,6 +39,7 @@ from envs.config import SCENARIOS, NavConfig
 from experiments import grid as g
 from experiments.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
                                 episodes_per_update, float_leaves, run_sweep)
+from envs.presets import PRESETS, preset_overrides
 from htron_jax.train import make_config
 
 DEFAULT_ENV = {"backend": "c"}  # the C engine: the fast CPU path the reproduction uses
@@ -68,6 +69,7 @@ class Grid:
     env: tuple
     updates: int
     chunk: int
+    preset: str = "literal"  # env preset (envs/presets.py) under the --env values
 
     @property
     def axes(self):
@@ -106,8 +108,10 @@ def parse_grid(args) -> Grid:
         v = getattr(args, option)
         if v is None or v < 1:
             raise ValueError(f"--{option} must be a positive integer, got {v}")
+    if args.preset not in PRESETS:
+        raise ValueError(f"--preset must be one of {sorted(PRESETS)}, got {args.preset!r}")
     return Grid(methods, scenarios, g.parse_seeds(args.seeds), g.parse_floats(args.sigmas, "--sigmas"),
-                algo, env, args.updates, args.chunk)
+                algo, env, args.updates, args.chunk, args.preset)
 
 
 def make_cells(grid: Grid) -> list:
@@ -123,7 +127,7 @@ def make_cells(grid: Grid) -> list:
             for values in itertools.product(*(v for _, v in static + list(grid.env))):
                 fixed = tuple(zip((k for k, _ in static + list(grid.env)), values))
                 algo_over, env_fixed = fixed[:len(static)], fixed[len(static):]
-                env_over = {**DEFAULT_ENV, **dict(env_fixed)}
+                env_over = {**DEFAULT_ENV, **preset_overrides(grid.preset, scenario), **dict(env_fixed)}
                 spec = RunSpec(method, scenario, grid.seeds, grid.sigmas, grid.updates, grid.chunk,
                                tuple(env_over.items()), algo_over, floats)
                 cell = Cell(spec, fixed, 0)
@@ -247,6 +251,9 @@ def parser():
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
     p.add_argument("--algo", nargs="*", default=[], metavar="FIELD=V[,V...]", help="algorithm config fields")
     p.add_argument("--env", nargs="*", default=[], metavar="FIELD=V[,V...]", help="NavConfig fields")
+    p.add_argument("--preset", default="literal",
+                   help=f"env preset the --env values apply on top of: {', '.join(sorted(PRESETS))} (default literal; "
+                        "env side only, algorithm fields stay as --algo sets them)")
     p.add_argument("--updates", type=int, default=120, help="policy updates (= training episodes at 1 per update)")
     p.add_argument("--chunk", type=int, default=10, help="updates between checkpoints (default 10)")
     p.add_argument("--out", default=None, help="results folder (default results/sweeps/<name from the grid>)")
