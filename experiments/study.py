@@ -266,6 +266,9 @@ def stage_learnability(quick, jobs=None):
         results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
         print(f"   {results[label]}", flush=True)
         atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+        from experiments.study_plot import plot_learnability
+
+        plot_learnability(results, os.path.join(s["root"], "learnability.png"))
         return results[label]["pass"]
 
     for label, env_args, algo_args, _ in readings(quick):

@@ -15,26 +15,58 @@ def plot_learning(rows, chosen, path):
     from experiments.paper import COLORS, LABELS
 
     labels = [r[0] for r in chosen]
-    keys = (("frac_halfway", "episodes reaching the halfway bump"), ("frac_goal", "episodes reaching the goal"),
-            ("final_return", "final return (last 20 episodes)"))
-    fig, axes = plt.subplots(len(keys), 1, figsize=(15, 10), sharex=True)
+    keys = (("frac_halfway", "% of episodes reaching\nthe halfway bump", 100), ("frac_goal", "% of episodes\nreaching the goal", 100),
+            ("final_return", "final return\n(last 20 episodes)", 1))
+    fig, axes = plt.subplots(len(keys), 1, figsize=(max(15, 1.25 * len(labels)), 10), sharex=True)
     width = 0.8 / len(METHODS)
-    for ax, (key, title) in zip(axes, keys):
+    for ax, (key, title, scale) in zip(axes, keys):
         for j, method in enumerate(METHODS):
             xs, ys, es = [], [], []
             for i, reading in enumerate(labels):
                 row = next((r for r in rows if r["reading"] == reading and r["method"] == method), None)
                 if row:
                     xs.append(i + (j - 2.5) * width)
-                    ys.append(row[key])
-                    es.append(row[key + "_ci95"])
-            ax.bar(xs, ys, width, yerr=es, color=COLORS[method], label=LABELS[method], capsize=2)
+                    ys.append(scale * float(row[key]))
+                    es.append(scale * float(row[key + "_ci95"]))
+            lower = [min(e, y) for y, e in zip(ys, es)] if scale != 1 else es  # a fraction's interval stops at 0
+            ax.bar(xs, ys, width, yerr=[lower, es], color=COLORS[method], label=LABELS[method], capsize=2)
         ax.set_ylabel(title, fontsize=9)
         ax.grid(axis="y", alpha=0.3)
+        if scale != 1:
+            ax.set_ylim(bottom=0)
     axes[0].legend(ncol=6, fontsize=8, loc="upper left")
-    axes[-1].set_xticks(range(len(labels)), labels, rotation=15)
+    axes[-1].set_xticks(range(len(labels)), labels, rotation=25, ha="right")
     fig.suptitle("Interpretation study, goal scenario: the protocol's readings of what the paper leaves open "
                  "(120 episodes, sigma 0.25, seeds 100-105, mean and 95% CI over seeds)")
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=110)
+    plt.close(fig)
+
+
+def plot_learnability(r3, path):
+    """R3: PPO at 10x the budget, the goal fraction of its final policies per learning rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.provenance import atomic_savefig
+    from experiments.study_rules import R3_MIN_GOAL_FRACTION
+
+    fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(r3)), 4))
+    lrs = sorted({lr for v in r3.values() for lr in v["eval_goal_fraction_by_learning_rate"]}, key=float)
+    width = 0.8 / max(len(lrs), 1)
+    for j, lr in enumerate(lrs):
+        ys = [100 * v["eval_goal_fraction_by_learning_rate"].get(lr, float("nan")) for v in r3.values()]
+        bars = ax.bar([i + (j - (len(lrs) - 1) / 2) * width for i in range(len(r3))], ys, width, label=f"lr {float(lr):g}")
+        ax.bar_label(bars, fmt="%.0f", fontsize=7)
+    ax.axhline(100 * R3_MIN_GOAL_FRACTION, color="k", ls="--", lw=1, label="R3 threshold")
+    ax.set_xticks(range(len(r3)), list(r3), rotation=15, ha="right")
+    ax.set_ylabel("% of evaluation episodes\nreaching the goal")
+    ax.set_ylim(0, 100)
+    ax.set_title("R3: PPO at 10x the budget (1200 episodes), seeds 100-102", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
