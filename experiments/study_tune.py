@@ -53,18 +53,24 @@ def stage_tune(settings, reading, jobs=None):
     chosen, lines = {}, [f"# Tuning in the chosen reading: {label}", "",
                          "Learning rate in {1/3, 1, 3} x each method's default; kept: the highest mean "
                          f"fraction of the last {LAST} training episodes reaching the goal (ties: last-{LAST} return).", ""]
+    by_grid = {}  # methods with the same default share one sweep (its programs run --jobs at a time)
     for method in METHODS:
-        out = os.path.join(root, "tuning", slug(label), method)
-        argv = ["--methods", method, "--scenarios", "goal", "--seeds", settings["seeds"], "--sigmas", "0.25",
+        by_grid.setdefault(tuple(lr_grid(method)), []).append(method)
+    for grid, methods in by_grid.items():
+        out = os.path.join(root, "tuning", slug(label), "lr_" + "_".join(f"{lr:g}" for lr in grid))
+        argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", settings["seeds"], "--sigmas", "0.25",
                 "--updates", str(settings["updates"]), "--out", out,
-                "--algo", "learning_rate=" + ",".join(map(str, lr_grid(method))), *algo_args]
+                "--algo", "learning_rate=" + ",".join(map(str, grid)), *algo_args]
         argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
-        print(f"== tuning {method}: learning rates {lr_grid(method)}", flush=True)
+        print(f"== tuning {' '.join(methods)}: learning rates {list(grid)}", flush=True)
         sweep.main(argv)
-        best, means = choose_learning_rate(read_csv(os.path.join(out, "episodes.csv")))
-        chosen[method] = {"learning_rate": best, "by_learning_rate": {str(k): v for k, v in means.items()}}
-        lines.append(f"- {method}: **{best:g}** " + ", ".join(
-            f"{lr:g}: goal {g:.3f}, return {r:.1f}" for lr, (g, r) in means.items()))
+        episodes = read_csv(os.path.join(out, "episodes.csv"))
+        for method in methods:
+            best, means = choose_learning_rate([r for r in episodes if r["method"] == method])
+            chosen[method] = {"learning_rate": best, "by_learning_rate": {str(k): v for k, v in means.items()}}
+    for method in METHODS:
+        lines.append(f"- {method}: **{chosen[method]['learning_rate']:g}** " + ", ".join(
+            f"{float(lr):g}: goal {g:.3f}, return {r:.1f}" for lr, (g, r) in chosen[method]["by_learning_rate"].items()))
     atomic_write_json(os.path.join(root, "tuning.json"), {"reading": label, "methods": chosen})
     atomic_write_text(os.path.join(root, "tuning.md"), "\n".join(lines) + "\n")
     write_manifest(root, "tune", {"reading": label, "env": env_args, "algo": algo_args,
