@@ -13,8 +13,21 @@ from __future__ import annotations
 
 from envs.config import SCENARIOS
 
+# The study's learning reading "forward + random + init pytorch" (amendment 4; R4 and R3 pass),
+# applied unchanged to every scenario. Its algorithm half (network_init="pytorch", and each
+# method's tuned learning rate) is in experiments/paper.py (ALGO_PRESETS), not an env option.
+_CALIBRATED_READING = {
+    "linear_command": "forward",  # v = (a + 1) / 2 v_max: amendment 3 (R4 fails with reverse allowed)
+    "randomize_start_goal": True,  # start, goal 15-25 m away and heading drawn per episode: amendment 2
+}
 PRESETS = {
     "literal": {scenario: {} for scenario in SCENARIOS},
+    "calibrated": {
+        "goal": dict(_CALIBRATED_READING),  # planner axes: literal heading and 20 m passed R1
+        "obstacles": dict(_CALIBRATED_READING),  # density: none passed R1; the literal one is the least violation
+        # bumps: none passed R1 + R2; 80 is the least violation (the layout axis chose random too)
+        "terrain": {**_CALIBRATED_READING, "terrain_bumps": 80},
+    },
 }
 
 

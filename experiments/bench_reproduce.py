@@ -24,6 +24,10 @@ TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     "fig2": ("results/fig2/manifest.json", 1200, 600),
     "fig3": ("results/fig3/manifest.json", None, None),
     "quick/fig2": ("results/quick/fig2/manifest.json", None, 120),
+    # the study's calibrated preset (the default of `make reproduce-fig2`), same targets
+    "calibrated/fig2": ("results/calibrated/fig2/manifest.json", 1200, 600),
+    "calibrated/fig3": ("results/calibrated/fig3/manifest.json", None, None),
+    "quick/calibrated/fig2": ("results/quick/calibrated/fig2/manifest.json", None, 120),
 }
 OUT = "results/bench/reproduce.json"
 # The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min). It runs in stages and,

@@ -179,12 +179,13 @@ def reading_folder(root, label):
 def stage_learning(quick, jobs=None):
     from experiments import sweep
 
-    s = settings(quick)
+    s, trained = settings(quick), []
     for label, env_args, algo_args, methods in readings(quick):
         done = reading_folder(s["root"], label)
         if all(os.path.exists(os.path.join(done, f)) for f in ("episodes.csv", "manifest.json")):
             print(f"== reading: {label} (complete; its manifest names the commit that made it)", flush=True)
             continue
+        trained.append(label)
         argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", s["seeds"], "--sigmas", "0.25",
                 "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
         argv += (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else [])
@@ -196,6 +197,7 @@ def stage_learning(quick, jobs=None):
     from experiments.study_plot import plot_learning
 
     plot_learning(rows, readings(quick), os.path.join(s["root"], "learning.png"))
+    return trained
 
 
 def per_seed(episodes_csv):
@@ -337,9 +339,12 @@ def main(argv=None):
         stage_planners(args.quick)
     if args.stage in ("learning", "all"):
         t1 = time.time()
-        stage_learning(args.quick, args.jobs)
+        trained = stage_learning(args.quick, args.jobs)
         write_manifest(settings(args.quick)["root"], "learning",
-                       {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal"},
+                       {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal",
+                        "trained_by_this_run": trained,
+                        "note": "other readings were complete and loaded; each learning/<reading>/manifest.json "
+                                "has its own training run"},
                        list(range(100, 106)), t1, ["learning.csv", "learning.png", "learning/*/"])
     if args.stage in ("learnability", "all"):
         stage_learnability(args.quick, args.jobs)

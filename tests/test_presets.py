@@ -40,3 +40,35 @@ def test_literal_preset_is_the_default_and_changes_nothing():
 def test_non_literal_results_go_to_their_own_folder():
     assert paper.out_dir("table1", False, "calibrated") == os.path.join("results", "calibrated", "table1")
     assert paper.out_dir("fig2", True, "calibrated") == os.path.join("results", "quick", "calibrated", "fig2")
+
+
+def test_calibrated_preset_is_what_the_study_selected():
+    """envs/presets.py and paper.ALGO_PRESETS hold exactly what results/study/ chose: the planner
+    axes per scenario, the chosen learning reading on top, and each method's tuned learning rate."""
+    import json
+
+    from envs.config import NavConfig
+    from experiments import grid
+    from experiments.study import READINGS
+    from htron_jax.train import make_config
+
+    with open(os.path.join("results", "study", "selection.json")) as f:
+        selection = json.load(f)
+    if selection["reading"] is None:
+        assert "calibrated" not in envs.PRESETS
+        return
+    _, env_args, algo_args, _ = next(r for r in READINGS if r[0] == selection["reading"])
+    env_fields = {k: v for k, v in grid.field_types(NavConfig).items() if k != "scenario"}
+    reading = {k: v[0] for k, v in grid.parse_assignments(env_args, env_fields, "--env")}
+    for scenario in envs.SCENARIOS:
+        assert envs.preset_overrides("calibrated", scenario) == {**selection["planner_axes"][scenario], **reading}
+    if "calibrated" not in paper.ALGO_PRESETS:
+        return  # tuning not run yet
+    with open(os.path.join("results", "study", "tuning.json")) as f:
+        tuned = json.load(f)
+    assert tuned["reading"] == selection["reading"]
+    for method in paper.METHODS:
+        fields = grid.field_types(make_config(method))
+        algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
+        expected = {**algo, "learning_rate": tuned["methods"][method]["learning_rate"]}
+        assert paper.ALGO_PRESETS["calibrated"][method] == expected, method
