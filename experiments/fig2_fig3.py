@@ -41,7 +41,7 @@ def episode_lengths(results):
     return {sc: env_config(r.spec).episode_length for (_, sc), r in results.items()}
 
 
-def plot_curves(results, figure, path, window=5):
+def plot_curves(results, figure, path, window=5, preset="literal"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,7 +70,7 @@ def plot_curves(results, figure, path, window=5):
     axes[0].set_ylabel(f"episode return (moving avg {window})")
     axes[-1].legend(loc="best", fontsize=8)
     n = len(next(iter(results.values())).spec.seeds)
-    fig.suptitle(f"{'Fig. 2' if figure == 'fig2' else 'Fig. 3'} reproduction: mean and 95% CI over {n} seeds")
+    fig.suptitle(f"{'Fig. 2' if figure == 'fig2' else 'Fig. 3'} reproduction ({preset} preset): mean and 95% CI over {n} seeds")
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
@@ -121,7 +121,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal"):
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
     atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
-    plot_curves(results, figure, os.path.join(folder, f"{figure}.png"))
+    plot_curves(results, figure, os.path.join(folder, f"{figure}.png"), preset=preset)
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(

@@ -92,7 +92,7 @@ def fig4(quick, jobs=None, preset="literal"):
         for name in planners:
             paths[name] = episode_xy(env, from_planner(make_planner(name, env)), rng, env.config.episode_length)
         draw_scenario(ax, fig, env, rng, paths)
-        ax.set_title(SCENARIO_TITLES[scenario] + " (seed-0 policies, mean action)")
+        ax.set_title(SCENARIO_TITLES[scenario] + f" ({preset} preset; seed-0 policies, mean action)")
     axes[-1].legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     folder = out_dir("fig4", quick, preset)
