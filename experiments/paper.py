@@ -32,8 +32,15 @@ ROOT = "results"
 # (the study's tuned learning rates, results/study/tuning.md). `make reproduce-fig2` runs
 # DEFAULT_PRESET; PRESET=literal (or --preset literal) runs the paper read literally.
 PRESETS = tuple(envs.PRESETS)
-ALGO_PRESETS = {"literal": {}}
-DEFAULT_PRESET = "literal"
+# calibrated: the chosen reading's algorithm half (PyTorch's nn.Linear init) and each method's
+# learning rate from the study's tuning (lr x {1/3, 1, 3} of its default, goal scenario, seeds
+# 100-105; results/study/tuning.md). tests/test_presets.py checks both against results/study/.
+_TUNED_LR = {"htron": 1e-3, "reinforce": 3e-3, "ppo": 9e-4, "trpo": 3e-3, "ppo_cauchy": 9e-4, "trpo_cauchy": 1e-3}
+ALGO_PRESETS = {
+    "literal": {},
+    "calibrated": {m: {"network_init": "pytorch", "learning_rate": lr} for m, lr in _TUNED_LR.items()},
+}
+DEFAULT_PRESET = "calibrated"
 
 
 def settings(quick: bool):
