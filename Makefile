@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce reproduce-fig1 reproduce-fig2 reproduce-fig3 \
-        reproduce-fig4 reproduce-table1 reproduce-all clean
+        reproduce-fig4 reproduce-table1 reproduce-budget reproduce-all clean
 
 venv: $(STAMP)
 $(STAMP): pyproject.toml
@@ -57,6 +57,10 @@ reproduce-fig1: $(STAMP)
 
 reproduce-fig4: $(STAMP)
 	$(VPY) -m experiments.reproduce fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+
+# Not in the paper: Fig. 2's goal-reaching runs at 10x the budget (~20 min on 2 cores).
+reproduce-budget: $(STAMP)
+	$(VPY) -m experiments.reproduce budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

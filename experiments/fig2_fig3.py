@@ -50,8 +50,10 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
     from experiments.provenance import atomic_savefig
 
     lengths = episode_lengths(results)
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
-    for ax, scenario in zip(axes, SCENARIOS):
+    scenarios = [sc for sc in SCENARIOS if any(k[1] == sc for k in results)]
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(16 if len(scenarios) > 1 else 8, 4.6), squeeze=False)
+    axes = axes[0]
+    for ax, scenario in zip(axes, scenarios):
         for method in METHODS:
             if (method, scenario) not in results:
                 continue
@@ -70,7 +72,8 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
     axes[0].set_ylabel(f"episode return (moving avg {window})")
     axes[-1].legend(loc="best", fontsize=8)
     n = len(next(iter(results.values())).spec.seeds)
-    fig.suptitle(f"{'Fig. 2' if figure == 'fig2' else 'Fig. 3'} reproduction ({preset} preset): mean and 95% CI over {n} seeds")
+    name = {"fig2": "Fig. 2 reproduction", "fig3": "Fig. 3 reproduction", "budget": "Fig. 2 at 10x budget"}[figure]
+    fig.suptitle(f"{name} ({preset} preset): mean and 95% CI over {n} seeds", fontsize=10 if len(scenarios) == 1 else 12)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
@@ -125,7 +128,8 @@ def figure_curves(figure, quick, jobs=None, preset="literal"):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "preset": preset, "jobs": jobs, "methods": METHODS, "scenarios": SCENARIOS,
+        config={"figure": figure, "quick": quick, "preset": preset, "jobs": jobs, "methods": METHODS,
+                "scenarios": sorted({sc for _, sc in results}),
                 "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update
                                         for (m, _), r in results.items()},

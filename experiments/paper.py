@@ -43,6 +43,12 @@ ALGO_PRESETS = {
 DEFAULT_PRESET = "calibrated"
 
 
+# The curve figures: which scenarios each trains, and its budget as a multiple of the paper's.
+# "budget" is not in the paper: Fig. 2's goal-reaching runs with 10x the episodes (the issue's
+# budget axis; protocol amendment 5), to see who learns the task when given the time.
+FIGURES = {"fig2": (SCENARIOS, 1), "fig3": (SCENARIOS, 1), "budget": (("goal",), 10)}
+
+
 def settings(quick: bool):
     return QUICK if quick else FULL
 
@@ -69,7 +75,7 @@ def check_preset(preset):
     return preset
 
 
-def run_spec(method, scenario, sigma, quick, preset="literal"):
+def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1):
     """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
     written out in the spec (so its key and manifest name every value)."""
     from experiments.runner import RunSpec
@@ -78,7 +84,7 @@ def run_spec(method, scenario, sigma, quick, preset="literal"):
     env = tuple(sorted(envs.preset_overrides(check_preset(preset), scenario).items()))
     algo = tuple(sorted(ALGO_PRESETS[preset].get(method, {}).items()))
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
-                   num_updates=s["num_updates"], chunk_updates=s["chunk_updates"],
+                   num_updates=budget_factor * s["num_updates"], chunk_updates=budget_factor * s["chunk_updates"],
                    env_overrides=(("backend", "c"),) + env, algo_overrides=algo)
 
 

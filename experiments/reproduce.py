@@ -1,4 +1,6 @@
-"""Reproduce the paper's figures and table: `python -m experiments.reproduce {fig1,fig2,fig3,table1,fig4}`.
+"""Reproduce the paper's figures and table: `python -m experiments.reproduce {fig1,fig2,fig3,table1,fig4,budget}`.
+
+`budget` is ours, not the paper's: Fig. 2's goal-reaching runs with 10x the training episodes.
 
 Every target writes PNG/CSV/markdown plus `manifest.json` (command, git commit, config, seeds,
 package versions, device, wall time) under `results/<target>/` (`results/quick/<target>/` with
@@ -16,7 +18,7 @@ from experiments import provenance  # noqa: F401  (records the commit at process
 
 import argparse
 
-TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4")
+TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 
 
 def main(argv=None):
@@ -37,7 +39,7 @@ def main(argv=None):
     check_preset(args.preset)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
-    if args.target in ("fig2", "fig3"):
+    if args.target in ("fig2", "fig3", "budget"):
         from experiments.fig2_fig3 import figure_curves
 
         figure_curves(args.target, args.quick, args.jobs, args.preset)

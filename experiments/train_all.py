@@ -7,7 +7,7 @@ first trains them."""
 from __future__ import annotations
 
 
-from experiments.paper import METHODS, SCENARIOS, checkpoint_dir, run_spec, settings, sigma_for
+from experiments.paper import FIGURES, METHODS, SCENARIOS, checkpoint_dir, run_spec, settings, sigma_for
 
 # Relative cost of a scenario (measured on 2 cores): the lidar makes obstacles the slowest.
 # Longest first; the order never changes a result.
@@ -25,12 +25,12 @@ def groups_of(figure, quick, methods, scenarios, preset="literal"):
     groups = {}
     for scenario in scenarios:
         for method in methods:
-            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset)
+            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset, FIGURES.get(figure, (0, 1))[1])
             groups.setdefault((scenario, spec.sigmas), []).append(spec)
     return groups
 
 
-def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jobs=None, preset="literal"):
+def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=None, preset="literal"):
     """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
@@ -41,6 +41,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=SCENARIOS, jo
 
     from experiments.joint import checkpoint_complete
 
+    scenarios = scenarios or FIGURES.get(figure, (SCENARIOS,))[0]
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset)
     order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))

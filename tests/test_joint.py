@@ -112,7 +112,7 @@ def test_fig3_loads_its_sigma_025_runs_from_a_finished_fig2_program(tmp_path, mo
     loads it instead of training it again; its Gaussian baselines (sigma 0.5) still train."""
     from experiments import train_all as ta
 
-    def tiny(method, scenario, sigma, quick, preset="literal"):
+    def tiny(method, scenario, sigma, quick, preset="literal", budget_factor=1):
         return RunSpec(method, scenario, seeds=(0,), sigmas=(sigma,), num_updates=2, chunk_updates=2,
                        env_overrides=TINY)
 

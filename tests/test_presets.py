@@ -37,6 +37,14 @@ def test_literal_preset_is_the_default_and_changes_nothing():
     assert paper.out_dir("fig2", True, "literal") == os.path.join("results", "quick", "fig2")
 
 
+def test_budget_figure_is_fig2_goal_reaching_at_ten_times_the_episodes():
+    spec = paper.run_spec("htron", "goal", 0.25, False, "calibrated", paper.FIGURES["budget"][1])
+    fig2 = paper.run_spec("htron", "goal", 0.25, False, "calibrated")
+    assert (spec.num_updates, spec.chunk_updates) == (10 * fig2.num_updates, 10 * fig2.chunk_updates)
+    assert spec.env_overrides == fig2.env_overrides and spec.algo_overrides == fig2.algo_overrides
+    assert paper.FIGURES["budget"][0] == ("goal",)
+
+
 def test_non_literal_results_go_to_their_own_folder():
     assert paper.out_dir("table1", False, "calibrated") == os.path.join("results", "calibrated", "table1")
     assert paper.out_dir("fig2", True, "calibrated") == os.path.join("results", "quick", "calibrated", "fig2")
