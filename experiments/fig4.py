@@ -92,8 +92,10 @@ def fig4(quick, jobs=None, preset="literal"):
         for name in planners:
             paths[name] = episode_xy(env, from_planner(make_planner(name, env)), rng, env.config.episode_length)
         draw_scenario(ax, fig, env, rng, paths)
-        ax.set_title(SCENARIO_TITLES[scenario] + f" ({preset} preset; seed-0 policies, mean action)")
+        ax.set_title(SCENARIO_TITLES[scenario])
     axes[-1].legend(loc="upper left", fontsize=8)
+    fig.suptitle(f"Fig. 4 reproduction ({preset} preset): one episode per scenario, seed-0 policies (mean action) "
+                 "and the planners")
     fig.tight_layout()
     folder = out_dir("fig4", quick, preset)
     atomic_savefig(fig, os.path.join(folder, "fig4.png"), dpi=110)
