@@ -130,7 +130,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal"):
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"figure": figure, "quick": quick, "preset": preset, "jobs": jobs, "methods": METHODS,
                 "scenarios": sorted({sc for _, sc in results}),
-                "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": s["num_updates"],
+                "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": spec.num_updates,
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update
                                         for (m, _), r in results.items()},
                 "episode_length": episode_lengths(results),
