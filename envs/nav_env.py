@@ -23,6 +23,8 @@ Interpretation choices (the paper leaves them open), all configurable in `NavCon
   Brax's `AutoResetWrapper`.
 - Actions: NaN -> 0, then clipped to [-1, 1] (any Cauchy sample is safe); a physics step that
   would produce NaN/inf keeps the previous state and ends the episode (`metrics['physics_error']`).
+  The paper gives the range of a = (v, omega), not how v maps to a speed: `linear_command`
+  "symmetric" (literal: v = a[0] max_speed, reverse allowed) or "forward" (v in [0, max_speed]).
 """
 
 from __future__ import annotations
