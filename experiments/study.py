@@ -297,6 +297,9 @@ def stage_select(quick):
 
     s, t0 = settings(quick), time.time()
     planners = read_csv(os.path.join(s["root"], "planners.csv"))
+    from experiments.study_plot import plot_planners
+
+    plot_planners(planners, os.path.join(s["root"], "planners.png"))
     chosen_env, lines = {}, ["# Study selection (rules of protocol.md; no rule reads an HTRON row)", ""]
     for scenario, axes in planner_axes(quick).items():
         chosen_env[scenario] = {}
@@ -322,7 +325,7 @@ def stage_select(quick):
     atomic_write_json(os.path.join(s["root"], "selection.json"), selection)
     atomic_write_text(os.path.join(s["root"], "selection.md"), "\n".join(lines) + "\n")
     write_manifest(s["root"], "select", {"inputs": ["planners.csv", "learning.csv", "learnability.json"]}, [],
-                   t0, ["selection.json", "selection.md"])
+                   t0, ["selection.json", "selection.md", "planners.png"])
     print("\n".join(lines))
 
 

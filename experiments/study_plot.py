@@ -70,3 +70,45 @@ def plot_learnability(r3, path):
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
+
+
+def plot_planners(rows, path):
+    """R1/R2: one panel per (scenario, planner axis), the axis' values along x (literal first),
+    DWA and Ego-graph success as bars, the paper's Table 1 rows as dashed lines of their colour."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.paper import COLORS, LABELS
+    from experiments.provenance import atomic_savefig
+
+    panels = list(dict.fromkeys((r["scenario"], r["axis"]) for r in rows))
+    ncols = min(4, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.4 * ncols + 1, 3.6 * nrows), sharey=True, squeeze=False)
+    for ax in axes.flat[len(panels):]:
+        ax.axis("off")
+    for ax, (scenario, axis) in zip(axes.flat, panels):
+        mine = [r for r in rows if (r["scenario"], r["axis"]) == (scenario, axis)]
+        values = list(dict.fromkeys(r["value"] for r in mine))
+        for j, planner in enumerate(("dwa", "ego_graph")):
+            by = {r["value"]: r for r in mine if r["planner"] == planner}
+            xs = [i + (j - 0.5) * 0.4 for i in range(len(values))]
+            bars = ax.bar(xs, [float(by[v]["success_pct"]) for v in values], 0.4, color=COLORS[planner],
+                          label=LABELS[planner] if ax is axes.flat[0] else None)
+            steps = [by[v]["steps_to_goal"] for v in values]
+            ax.bar_label(bars, [("" if s in ("nan", "") else f"{float(s):.0f}") for s in steps], fontsize=6)
+            ax.axhline(float(mine[[r["planner"] for r in mine].index(planner)]["paper_success_pct"]),
+                       color=COLORS[planner], ls="--", lw=1)
+        ax.set_xticks(range(len(values)), values, rotation=30, ha="right", fontsize=7)
+        ax.set_title(f"{scenario}: {axis}", fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    for row in axes:
+        row[0].set_ylabel("success %\n(bar labels: steps to goal)", fontsize=8)
+    axes[0][0].set_ylim(0, 110)
+    fig.legend(loc="upper right", fontsize=8, title="dashed: paper", title_fontsize=7)
+    fig.suptitle("Interpretation study, planners (R1/R2): 102 episodes per bar, literal value first", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 0.93, 1))
+    atomic_savefig(fig, path, dpi=110)
+    plt.close(fig)
