@@ -87,9 +87,11 @@ def study_entry(root, allowed):
     if not parts:
         return None
     total = round(sum(p["wall_time_s"] for p in parts.values()), 1)
-    return {"wall_time_s": total, "wall_time_min": round(total / 60, 1), "from_scratch": True,
+    one_run = len({p["git_commit"] for p in parts.values()}) == 1  # one `make study` at one commit
+    return {"wall_time_s": total, "wall_time_min": round(total / 60, 1), "from_scratch": one_run,
             f"meets_limit_{allowed}s": total <= allowed,
-            "note": "sum of the stage runs' own wall times (the study ran in several invocations)",
+            "note": "sum of the stage runs' own wall times" + ("" if one_run else ", made at several commits "
+                                                              "(the study ran in several invocations)"),
             "command": "make study" + (" QUICK=1" if "quick" in root else ""), "runs": parts,
             "git_commit": max(parts.values(), key=lambda p: p["date_utc"])["git_commit"]}
 
