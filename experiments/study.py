@@ -11,6 +11,8 @@ Every stage writes CSVs, PNGs and a manifest under `results/study/` (`results/qu
 --quick, a smoke test, not evidence). Training goes through the sweep CLI (`experiments.sweep`),
 one output folder per reading, so every number keeps the command that made it and resumes
 after a kill. The selection rules read planner and Gaussian-baseline rows only, never HTRON's.
+The rules are in study_rules.py, the planner stage in study_planners.py, the tuning in
+study_tune.py and the figures in study_plot.py.
 """
 
 from __future__ import annotations
@@ -32,10 +34,6 @@ STUDY_SEEDS = "100-105"
 LEARNABILITY_SEEDS = "100-102"
 GAUSSIAN = ("reinforce", "ppo", "trpo")
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
-# Paper Table 1: (success %, steps to goal) per planner and scenario.
-PAPER_PLANNERS = {"dwa": {"goal": (100.0, 172), "obstacles": (100.0, 218), "terrain": (27.38, 268)},
-                  "ego_graph": {"goal": (88.86, 186), "obstacles": (58.79, 238), "terrain": (65.89, 198)}}
-SUCCESS_TOL, STEPS_TOL = 15.0, 0.25
 
 _S, _G = np.array(DEFAULT_START["goal"]), np.array(DEFAULT_GOAL["goal"])
 FACING = float(math.atan2(*(_G - _S)[::-1]))  # start yaw facing the default goal
@@ -125,50 +123,6 @@ def write_manifest(folder, stage, config, seeds, t0, outputs):
     atomic_write_json(os.path.join(folder, f"manifest_{stage}.json"), manifest(
         config={"stage": stage, "protocol": "results/study/protocol.md", **config}, seeds=seeds,
         wall_time_s=time.time() - t0, outputs=outputs))
-
-
-# ---- R1 / R2: planners ---------------------------------------------------------------------
-def planner_rows(scenario, overrides, n_episodes):
-    import jax
-
-    import envs
-    from htron_jax.planners import evaluate_planner, make_planner
-
-    env = envs.make(f"htron_{scenario}", backend="c", **overrides)
-    rows = []
-    for name in ("dwa", "ego_graph"):
-        m = evaluate_planner(env, make_planner(name, env), jax.random.PRNGKey(20_000), n_episodes,
-                             env.config.episode_length)
-        m = {k: np.asarray(v).reshape(-1) for k, v in m.items()}
-        succ = m["success"] > 0.5
-        unstable = (m["flips"] > 0) | (m.get("reward/stable", np.zeros_like(m["flips"])) < 0)
-        paper_succ, paper_steps = PAPER_PLANNERS[name][scenario]
-        steps = float(m["steps_to_goal"][succ].mean()) if succ.sum() >= 5 else float("nan")
-        succ_pct = 100 * float(succ.mean())
-        steps_ok = math.isnan(steps) or abs(steps / paper_steps - 1) <= STEPS_TOL
-        rows.append(dict(planner=name, episodes=n_episodes, success_pct=round(succ_pct, 2),
-                         steps_to_goal=round(steps, 1), paper_success_pct=paper_succ, paper_steps=paper_steps,
-                         r1_pass=bool(abs(succ_pct - paper_succ) <= SUCCESS_TOL and steps_ok),
-                         failed=int((~succ).sum()), failed_unstable=int((unstable & ~succ).sum()),
-                         collision_pct=round(100 * float(np.mean(m["collisions"] > 0)), 2),
-                         flip_pct=round(100 * float(np.mean(m["flips"] > 0)), 2),
-                         elevation_cost_m=round(float(m["elevation_cost"].mean()), 3)))
-    return rows
-
-
-def stage_planners(quick):
-    s, t0, rows = settings(quick), time.time(), []
-    for scenario, axes in planner_axes(quick).items():
-        for axis, values in axes:
-            for label, overrides in values:
-                for r in planner_rows(scenario, overrides, s["planner_episodes"]):
-                    rows.append(dict(scenario=scenario, axis=axis, value=label, overrides=json.dumps(overrides), **r))
-                    print(" | ".join(str(v) for v in rows[-1].values()), flush=True)
-    write_csv(rows, os.path.join(s["root"], "planners.csv"))
-    write_manifest(s["root"], "planners", {"axes": {k: [(a, [l for l, _ in v]) for a, v in ax]
-                                                     for k, ax in planner_axes(quick).items()},
-                                            "episodes": s["planner_episodes"], "rng": "PRNGKey(20000)"},
-                   [], t0, ["planners.csv"])
 
 
 # ---- learning readings -----------------------------------------------------------------------
@@ -339,6 +293,8 @@ def main(argv=None):
         p.error(f"--jobs must be >= 1, got {args.jobs}")
     t0 = time.time()
     if args.stage in ("planners", "all"):
+        from experiments.study_planners import stage_planners
+
         stage_planners(args.quick)
     if args.stage in ("learning", "all"):
         t1 = time.time()
