@@ -37,7 +37,7 @@ import numpy as np
 from brax.envs.base import Env, State
 
 from envs import layout, lidar, robot, terrain
-from envs.config import SCENARIOS, NavConfig
+from envs.config import NavConfig
 from envs.geometry import quat_to_mat, roll_pitch_yaw, strong_float32, wrap_angle
 from envs.physics import make_physics
 from envs.presets import preset_overrides
@@ -54,8 +54,6 @@ class HtronNavEnv(Env):
     """A skid-steer robot on heightfield terrain. See the module docstring for the MDP."""
 
     def __init__(self, scenario: str = "goal", preset: str = "literal", **overrides):
-        if scenario not in SCENARIOS:
-            raise ValueError(f"NavConfig: scenario must be one of {SCENARIOS}, got {scenario!r}")
         overrides = {**preset_overrides(preset, scenario), **overrides}  # explicit options win
         self.preset = preset
         known = {f.name for f in dataclasses.fields(NavConfig)}

@@ -32,7 +32,8 @@ PRESETS = {
 
 
 def preset_overrides(preset: str, scenario: str) -> dict:
-    """The `NavConfig` overrides of `preset` in `scenario`; an unknown name is an error naming it."""
+    """The `NavConfig` overrides of `preset` in `scenario`; an unknown preset is an error naming it
+    (an unknown scenario gets none: `NavConfig.validate` rejects it with its own message)."""
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
-    return dict(PRESETS[preset][scenario])
+    return dict(PRESETS[preset].get(scenario, {}))

@@ -31,7 +31,6 @@ ROOT = "results"
 # Presets (envs/presets.py): the env side per scenario, and here the algorithm side per method
 # (the study's tuned learning rates, results/study/tuning.md). `make reproduce-fig2` runs
 # DEFAULT_PRESET; PRESET=literal (or --preset literal) runs the paper read literally.
-PRESETS = tuple(envs.PRESETS)
 # calibrated: the chosen reading's algorithm half (PyTorch's nn.Linear init) and each method's
 # learning rate from the study's tuning (lr x {1/3, 1, 3} of its default, goal scenario, seeds
 # 100-105; results/study/tuning.md). tests/test_presets.py checks both against results/study/.
@@ -40,6 +39,7 @@ ALGO_PRESETS = {
     "literal": {},
     "calibrated": {m: {"network_init": "pytorch", "learning_rate": lr} for m, lr in _TUNED_LR.items()},
 }
+PRESETS = tuple(p for p in envs.PRESETS if p in ALGO_PRESETS)  # both halves defined
 DEFAULT_PRESET = "calibrated"
 
 
@@ -70,8 +70,8 @@ def sigma_for(method: str, figure: str) -> float:
 
 
 def check_preset(preset):
-    if preset not in PRESETS or preset not in ALGO_PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; available: {sorted(set(PRESETS) & set(ALGO_PRESETS))}")
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
     return preset
 
 

@@ -22,7 +22,7 @@ TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 
 
 def main(argv=None):
-    from experiments.paper import DEFAULT_PRESET, PRESETS, check_preset
+    from experiments.paper import DEFAULT_PRESET, PRESETS
     from experiments.train_all import default_jobs
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -36,7 +36,6 @@ def main(argv=None):
                         help=f"env and algorithm preset (default {DEFAULT_PRESET!r}: the one results/study/ selected; "
                              "'literal': the paper read literally); non-literal results go to results/<preset>/")
     args = parser.parse_args(argv)
-    check_preset(args.preset)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.target in ("fig2", "fig3", "budget"):

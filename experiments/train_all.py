@@ -7,7 +7,7 @@ first trains them."""
 from __future__ import annotations
 
 
-from experiments.paper import FIGURES, METHODS, SCENARIOS, checkpoint_dir, run_spec, settings, sigma_for
+from experiments.paper import FIGURES, METHODS, checkpoint_dir, run_spec, settings, sigma_for
 
 # Relative cost of a scenario (measured on 2 cores): the lidar makes obstacles the slowest.
 # Longest first; the order never changes a result.
@@ -25,7 +25,7 @@ def groups_of(figure, quick, methods, scenarios, preset="literal"):
     groups = {}
     for scenario in scenarios:
         for method in methods:
-            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset, FIGURES.get(figure, (0, 1))[1])
+            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset, FIGURES[figure][1])
             groups.setdefault((scenario, spec.sigmas), []).append(spec)
     return groups
 
@@ -36,12 +36,10 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
     `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
     """
-    from experiments.joint import run_joint_sweep
+    from experiments.joint import checkpoint_complete, run_joint_sweep
     from experiments.thread_pool import Task, run_in_threads
 
-    from experiments.joint import checkpoint_complete
-
-    scenarios = scenarios or FIGURES.get(figure, (SCENARIOS,))[0]
+    scenarios = scenarios or FIGURES[figure][0]
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset)
     order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
