@@ -30,9 +30,8 @@ TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     "quick/calibrated/fig2": ("results/quick/calibrated/fig2/manifest.json", None, 120),
 }
 OUT = "results/bench/reproduce.json"
-# The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min). It runs in stages and,
-# across protocol amendments, in several invocations, so the full study's time is the sum of its
-# stage runs' manifests (each sweep folder's own, plus planners and select), one entry per run.
+# The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min): `make study`'s end-to-end
+# time (manifest_all.json) when one invocation made every stage, else the sum of its stage runs.
 STUDY = {"study": ("results/study", 3600), "quick/study": ("results/quick/study", 300)}
 
 
@@ -72,28 +71,44 @@ def entry(m, allowed, aimed):
 
 
 def study_entry(root, allowed):
-    """The study's wall time: the sum over its stage runs, listed with their commits."""
+    """The study's wall time: manifest_all.json's when one `study all` made every stage (its
+    end-to-end time), else the sum over the stage runs, each shared run counted once."""
+    whole = os.path.join(root, "manifest_all.json")
     paths = [os.path.join(root, f"manifest_{stage}.json") for stage in ("planners", "select", "tune")]
-    for sub in ("learning", "learnability", "tuning"):
+    for sub in ("learning", "learnability"):  # tuning/'s sweeps are inside manifest_tune's time
         for folder, _, files in sorted(os.walk(os.path.join(root, sub))):
             paths += [os.path.join(folder, "manifest.json")] if "manifest.json" in files else []
-    parts = {}
+    parts, shared = {}, {}
     for path in paths:
         if os.path.exists(path):
             with open(path) as f:
                 m = json.load(f)
-            parts[os.path.relpath(path, root)] = {"wall_time_s": round(m["wall_time_s"], 1),
-                                                  "git_commit": m["git_commit"], "date_utc": m["date_utc"]}
+            run = m.get("shared_run", {}).get("id")
+            parts[os.path.relpath(path, root)] = {"wall_time_s": round(m["wall_time_s"], 1), "shared_run": run,
+                                                  "git_commit": m["git_commit"], "date_utc": m["date_utc"],
+                                                  "resumed": any(m.get("resumed_updates", {}).values())}
+            if run:
+                shared[run] = max(shared.get(run, 0.0), m["wall_time_s"])
     if not parts:
         return None
-    total = round(sum(p["wall_time_s"] for p in parts.values()), 1)
-    one_run = len({p["git_commit"] for p in parts.values()}) == 1  # one `make study` at one commit
-    return {"wall_time_s": total, "wall_time_min": round(total / 60, 1), "from_scratch": one_run,
-            f"meets_limit_{allowed}s": total <= allowed,
-            "note": "sum of the stage runs' own wall times" + ("" if one_run else ", made at several commits "
-                                                              "(the study ran in several invocations)"),
-            "command": "make study" + (" QUICK=1" if "quick" in root else ""), "runs": parts,
-            "git_commit": max(parts.values(), key=lambda p: p["date_utc"])["git_commit"]}
+    commits = {p["git_commit"] for p in parts.values()}
+    summed = round(sum(p["wall_time_s"] for p in parts.values() if not p["shared_run"]) + sum(shared.values()), 1)
+    e = {"command": "make study" + (" QUICK=1" if "quick" in root else ""), "runs": parts,
+         "git_commit": max(parts.values(), key=lambda p: p["date_utc"])["git_commit"]}
+    if os.path.exists(whole):
+        with open(whole) as f:
+            m = json.load(f)
+        if {m["git_commit"]} == commits:  # every stage run was this invocation's
+            scratch = m["config"]["from_scratch"] and not any(p["resumed"] for p in parts.values())
+            total = round(m["wall_time_s"], 1)
+            return {**e, "wall_time_s": total, "wall_time_min": round(total / 60, 1), "from_scratch": scratch,
+                    f"meets_limit_{allowed}s": total <= allowed, "stage_runs_summed_s": summed,
+                    "note": "end to end: one `study all` (manifest_all.json) made every stage",
+                    "date_utc": m["date_utc"]}
+    return {**e, "wall_time_s": summed, "wall_time_min": round(summed / 60, 1), "from_scratch": False,
+            f"meets_limit_{allowed}s": summed <= allowed,
+            "note": "sum of the stage runs' own wall times (each shared run once), made in several invocations"
+                    + ("" if len(commits) == 1 else " at several commits")}
 
 
 def main(argv=None):

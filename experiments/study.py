@@ -131,9 +131,11 @@ def reading_folder(root, label):
 
 
 def stage_learning(quick, jobs=None):
-    from experiments import sweep
+    """Every reading not yet complete, trained together (experiments.sweep_many): readings that
+    share an env share joint programs; each still gets its own sweep folder and command."""
+    from experiments.sweep_many import run_commands
 
-    s, trained = settings(quick), []
+    s, trained, argvs = settings(quick), [], []
     for label, env_args, algo_args, methods in readings(quick):
         done = reading_folder(s["root"], label)
         if all(os.path.exists(os.path.join(done, f)) for f in ("episodes.csv", "manifest.json")):
@@ -142,10 +144,10 @@ def stage_learning(quick, jobs=None):
         trained.append(label)
         argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", s["seeds"], "--sigmas", "0.25",
                 "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
-        argv += (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else [])
-        argv += ["--jobs", str(jobs)] if jobs else []
-        print(f"== reading: {label}", flush=True)
-        sweep.main(argv)
+        argvs.append(argv + (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else []))
+    if argvs:
+        print(f"== readings: {', '.join(trained)}", flush=True)
+        run_commands(argvs, os.path.join(s["root"], "learning", "checkpoints"), jobs)
     rows = learning_table(s["root"], readings(quick))
     write_csv(rows, os.path.join(s["root"], "learning.csv"))
     from experiments.study_plot import plot_learning
@@ -197,43 +199,61 @@ def learnability_folder(root, label):
     return os.path.join(root, "learnability", slug(label))
 
 
+R3_AT_ONCE = 2  # R3 candidates trained together (amendment 6)
+
+
 def stage_learnability(quick, jobs=None):
     """R3 for the first reading (protocol order) that passes R4; the next one if it fails. Then
     on the literal reading, as evidence only (amendment 3): it fails R4, so it is never chosen.
-    learnability.json is rewritten after each run, so a finished run is kept if a later one dies."""
-    from experiments import sweep
+    Amendment 6 (speed only): candidates train R3_AT_ONCE at a time, the literal run beside the
+    first batch; results are read in protocol order, so a candidate trained beside one that
+    passed is kept as evidence and cannot change the choice. learnability.json is rewritten
+    after each batch, so a finished batch is kept if a later one dies. Returns the readings
+    whose R3 run was already complete (loaded, not trained)."""
     from experiments.provenance import atomic_write_json
+    from experiments.study_plot import plot_learnability
     from experiments.study_rules import r3_learnable
+    from experiments.sweep_many import run_commands
 
     s = settings(quick)
-    r4, results = r4_results(s["root"], readings(quick)), {}
+    r4, results, loaded = r4_results(s["root"], readings(quick)), {}, []
+    complete = lambda label: all(os.path.exists(os.path.join(learnability_folder(s["root"], label), f))  # noqa: E731
+                                 for f in ("eval.csv", "manifest.json"))
 
-    def run(label, env_args, algo_args, note=""):
-        out = learnability_folder(s["root"], label)
-        if not all(os.path.exists(os.path.join(out, f)) for f in ("eval.csv", "manifest.json")):
-            argv = ["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
-                    "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
-                    "--eval-episodes", str(s["eval_episodes"]), "--out", out]
-            argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
-            print(f"== R3 on reading: {label}{note}", flush=True)
-            sweep.main(argv)
-        else:
-            print(f"== R3 on reading: {label}{note} (complete; its manifest names the commit that made it)")
-        results[label] = r3_learnable(eval_rows(os.path.join(out, "eval.csv")))
-        print(f"   {results[label]}", flush=True)
-        atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
-        from experiments.study_plot import plot_learnability
+    def train(chosen):
+        argvs = []
+        for label, env_args, algo_args, _ in chosen:
+            if complete(label):
+                print(f"== R3 on reading: {label} (complete; its manifest names the commit that made it)")
+                loaded.append(label)
+                continue
+            argvs.append(["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
+                          "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
+                          "--eval-episodes", str(s["eval_episodes"]), "--out", learnability_folder(s["root"], label)]
+                         + (["--env", *env_args] if env_args else []))
+            print(f"== R3 on reading: {label}{' (evidence only)' if label == 'literal' else ''}", flush=True)
+        if argvs:
+            run_commands(argvs, os.path.join(s["root"], "learnability", "checkpoints"), jobs)
 
-        plot_learnability(results, os.path.join(s["root"], "learnability.png"))
+    def record(label):
+        results[label] = r3_learnable(eval_rows(os.path.join(learnability_folder(s["root"], label), "eval.csv")))
+        print(f"   {label}: {results[label]}", flush=True)
         return results[label]["pass"]
 
-    for label, env_args, algo_args, _ in readings(quick):
-        if label == "literal" or not r4[label]["pass"] or any(a.startswith("learning_rate") for a in algo_args):
-            continue
-        if run(label, env_args, algo_args):
-            break
+    candidates = [r for r in readings(quick) if r[0] != "literal" and r4[r[0]]["pass"]
+                  and not any(a.startswith("learning_rate") for a in r[2])]
     literal = next(r for r in readings(quick) if r[0] == "literal")
-    run(literal[0], literal[1], literal[2], " (evidence only)")
+    batches = [candidates[i:i + R3_AT_ONCE] for i in range(0, len(candidates), R3_AT_ONCE)] or [[]]
+    for k, batch in enumerate(batches):
+        train(batch + ([literal] if k == 0 else []))
+        passed = [record(r[0]) for r in batch]
+        atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+        if any(passed):
+            break
+    record(literal[0])
+    atomic_write_json(os.path.join(s["root"], "learnability.json"), results)
+    plot_learnability(results, os.path.join(s["root"], "learnability.png"))
+    return loaded
 
 
 def eval_rows(path):
@@ -299,20 +319,27 @@ def main(argv=None):
     if args.stage in ("learning", "all"):
         t1 = time.time()
         trained = stage_learning(args.quick, args.jobs)
+        loaded_readings = [r[0] for r in readings(args.quick) if r[0] not in trained]
         write_manifest(settings(args.quick)["root"], "learning",
                        {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal",
                         "trained_by_this_run": trained,
                         "note": "other readings were complete and loaded; each learning/<reading>/manifest.json "
                                 "has its own training run"},
                        list(range(100, 106)), t1, ["learning.csv", "learning.png", "learning/*/"])
+    loaded = []  # readings and R3 runs this run found complete (so `all` was not from scratch)
     if args.stage in ("learnability", "all"):
-        stage_learnability(args.quick, args.jobs)
+        loaded += [f"R3 {label}" for label in stage_learnability(args.quick, args.jobs)]
     if args.stage in ("select", "all"):
         stage_select(args.quick)
     if args.stage in ("tune", "all"):
         from experiments.study_tune import stage_tune_chosen
 
         stage_tune_chosen(args.quick, args.jobs)
+    if args.stage == "all":  # the end-to-end time that bench-reproduce reports
+        write_manifest(settings(args.quick)["root"], "all", {"loaded": loaded_readings + loaded,
+                                                            "from_scratch": not (loaded_readings + loaded)},
+                       list(range(100, 106)), t0, ["manifest_planners.json", "manifest_learning.json",
+                                                   "learnability.json", "manifest_select.json", "manifest_tune.json"])
     print(f"study stage {args.stage} done in {time.time() - t0:.0f} s")
 
 

@@ -48,11 +48,14 @@ def planner_rows(scenario, overrides, n_episodes):
 def stage_planners(quick):
     from experiments.study import planner_axes, settings, write_csv, write_manifest
 
-    s, t0, rows = settings(quick), time.time(), []
+    s, t0, rows, done = settings(quick), time.time(), [], {}
     for scenario, axes in planner_axes(quick).items():
         for axis, values in axes:
             for label, overrides in values:
-                for r in planner_rows(scenario, overrides, s["planner_episodes"]):
+                key = (scenario, json.dumps(overrides, sort_keys=True))  # the literal value is on every axis
+                if key not in done:  # same env, same rng: the same rows
+                    done[key] = planner_rows(scenario, overrides, s["planner_episodes"])
+                for r in done[key]:
                     rows.append(dict(scenario=scenario, axis=axis, value=label, overrides=json.dumps(overrides), **r))
                     print(" | ".join(str(v) for v in rows[-1].values()), flush=True)
     write_csv(rows, os.path.join(s["root"], "planners.csv"))

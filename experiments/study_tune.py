@@ -44,26 +44,28 @@ def choose_learning_rate(rows, last=LAST):
 
 def stage_tune(settings, reading, jobs=None):
     """Tune every method in `reading` = (label, env args, algo args); writes tuning.json/.md."""
-    from experiments import sweep
     from experiments.provenance import atomic_write_json, atomic_write_text
     from experiments.study import METHODS, read_csv, slug, write_manifest
+    from experiments.sweep_many import run_commands
 
     t0, root = time.time(), settings["root"]
     label, env_args, algo_args = reading
     chosen, lines = {}, [f"# Tuning in the chosen reading: {label}", "",
                          "Learning rate in {1/3, 1, 3} x each method's default; kept: the highest mean "
                          f"fraction of the last {LAST} training episodes reaching the goal (ties: last-{LAST} return).", ""]
-    by_grid = {}  # methods with the same default share one sweep (its programs run --jobs at a time)
+    by_grid = {}  # methods with the same default share one sweep command (and joint programs)
     for method in METHODS:
         by_grid.setdefault(tuple(lr_grid(method)), []).append(method)
+    argvs = []
     for grid, methods in by_grid.items():
         out = os.path.join(root, "tuning", slug(label), "lr_" + "_".join(f"{lr:g}" for lr in grid))
         argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", settings["seeds"], "--sigmas", "0.25",
                 "--updates", str(settings["updates"]), "--out", out,
                 "--algo", "learning_rate=" + ",".join(map(str, grid)), *algo_args]
-        argv += (["--env", *env_args] if env_args else []) + (["--jobs", str(jobs)] if jobs else [])
+        argvs.append(argv + (["--env", *env_args] if env_args else []))
         print(f"== tuning {' '.join(methods)}: learning rates {list(grid)}", flush=True)
-        sweep.main(argv)
+    outs = run_commands(argvs, os.path.join(root, "tuning", "checkpoints"), jobs)  # all grids' programs at once
+    for out, methods in zip(outs, by_grid.values()):
         episodes = read_csv(os.path.join(out, "episodes.csv"))
         for method in methods:
             best, means = choose_learning_rate([r for r in episodes if r["method"] == method])

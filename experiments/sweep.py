@@ -9,10 +9,12 @@ Seeds: ranges and lists (0-19, 0,3,7, 100-105). --algo takes any field of the me
 to c). A comma list is a grid axis; tuple-valued fields (goal_xy, start_xy, goal_distance_range,
 hidden_sizes) separate values with ';' (quote it) or '/' and components with ','.
 
-One jitted program per (method, scenario, static cell) vmaps seeds x sigmas x every float
-hyperparameter of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every
---env field make one program per value (a cell). Programs run --jobs at a time in threads and
-checkpoint every --chunk updates: rerun the same command to resume a killed sweep. Writes to
+Each cell (method, scenario, static values) vmaps seeds x sigmas x every float hyperparameter
+of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every --env field
+make one cell per value. Cells that differ only in method and static --algo values train in ONE
+joint program (experiments/joint.py; each cell's numbers are the ones it gives alone, so
+--separate changes only the speed). Programs run --jobs at a time in threads and checkpoint
+every --chunk updates: rerun the same command to resume a killed sweep. Writes to
 --out: episodes.csv (one row per training episode, a column per axis, then every episode
 metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and manifest.json.
 """
@@ -32,6 +34,7 @@ import re
 import shlex
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -154,18 +157,55 @@ def default_out(grid: Grid) -> str:
     return os.path.join("results", "sweeps", name)
 
 
-def run_all(cells, checkpoint_dir, jobs: int):
-    """Run (or resume) every cell, `jobs` programs at once (experiments.thread_pool)."""
+def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
+    """(SweepResult, program label) of each cell: every cell trained or resumed, `jobs` programs at
+    once (experiments.thread_pool), longest first. With `joint`, cells whose specs differ only in
+    method and algo overrides (experiments.joint.SHARED_FIELDS) share ONE program, whose numbers
+    are bit-identical to each cell's own; a spec given twice is trained once."""
+    from experiments.joint import run_joint_sweep
     from experiments.thread_pool import Task, run_in_threads
 
-    def task(cell):
+    groups = program_groups(cells, joint)
+
+    def task(group):
+        specs = [c.spec for c in group]
+
         def run(progress, physics_threads, should_stop):
-            return run_sweep(cell.spec, checkpoint_dir, progress=progress, physics_threads=physics_threads,
-                             should_stop=should_stop)
+            if len(specs) == 1:
+                return [run_sweep(specs[0], checkpoint_dir, progress=progress, physics_threads=physics_threads,
+                                  should_stop=should_stop)]
+            return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
+                                   should_stop=should_stop)
 
-        return Task(cell.label, len(cell.spec.runs()) * cell.episodes_per_update, cell.spec.num_updates, run)
+        return Task(program_label(group), work(group), specs[0].num_updates, run)
 
-    return run_in_threads([task(c) for c in cells], jobs)
+    done = run_in_threads([task(group) for group in groups], max(1, min(jobs, len(groups))))
+    by_key = {r.spec.key(): r for results in done for r in results}
+    program_of = {c.spec.key(): program_label(group) for group in groups for c in group}
+    return [by_key[c.spec.key()] for c in cells], [program_of[c.spec.key()] for c in cells]
+
+
+def work(group):
+    """Episodes per update of a program: its runs' (the thread pool's unit)."""
+    return sum(len(c.spec.runs()) * c.episodes_per_update for c in group)
+
+
+def program_groups(cells, joint: bool = True) -> list:
+    """The programs that train `cells`: lists of cells, the most work first. With `joint`, cells
+    whose specs agree on experiments.joint.SHARED_FIELDS share one; a repeated spec is kept once."""
+    from experiments.joint import SHARED_FIELDS
+
+    unique, groups = {}, {}
+    for cell in cells:
+        unique.setdefault(cell.spec.key(), cell)
+    for key, cell in unique.items():
+        groups.setdefault(tuple(getattr(cell.spec, f) for f in SHARED_FIELDS) if joint else key, []).append(cell)
+    return sorted(groups.values(), key=work, reverse=True)  # stable: ties keep the cells' order
+
+
+def program_label(group):
+    """A cell's label, or for a joint program its cells' labels joined."""
+    return group[0].label if len(group) == 1 else "joint(" + " + ".join(c.label for c in group) + ")"
 
 
 def run_axes(grid: Grid, cell: Cell):
@@ -241,7 +281,7 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
 
 
 def parser():
-    default_jobs = lambda: max(1, min(4, os.cpu_count() or 1))  # noqa: E731  (one program per cell)
+    default_jobs = lambda: max(1, min(4, os.cpu_count() or 1))  # noqa: E731
 
     p = argparse.ArgumentParser(prog="python -m experiments.sweep", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -261,15 +301,25 @@ def parser():
                    help="checkpoint folder (default OUT/checkpoints; results/checkpoints shares the reproduction's)")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="programs run at once (default min(4, CPUs))")
     p.add_argument("--eval-episodes", type=int, default=0, help="also evaluate each policy's mean action")
+    p.add_argument("--separate", action="store_true",
+                   help="one program per cell (default: cells that differ only in method and --algo values "
+                        "share one joint program; the numbers are the same)")
     return p
 
 
-def main(argv=None):
-    from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+class Command(NamedTuple):
+    """One validated sweep command line: its args, grid, cells and output folder."""
 
-    t0 = time.time()
+    argv: list
+    args: argparse.Namespace
+    grid: Grid
+    cells: list
+    out: str
+
+
+def prepare(argv) -> Command:
+    """The Command of `argv`; a bad value exits with argparse's error naming it."""
     p = parser()
-    argv = sys.argv[1:] if argv is None else list(argv)
     args = p.parse_args(argv)
     try:
         grid = parse_grid(args)
@@ -278,9 +328,14 @@ def main(argv=None):
             raise ValueError(f"--jobs must be >= 1 and --eval-episodes >= 0, got {args.jobs}, {args.eval_episodes}")
     except ValueError as e:
         p.error(str(e))
-    out = args.out or default_out(grid)
-    jobs = min(args.jobs, len(cells))
-    results = run_all(cells, args.checkpoints or os.path.join(out, "checkpoints"), jobs)
+    return Command(list(argv), args, grid, cells, args.out or default_out(grid))
+
+
+def write_outputs(command: Command, results, programs, jobs, t0, **extra):
+    """episodes.csv, summary.csv, eval.csv (with --eval-episodes) and manifest.json of one command."""
+    from experiments.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+
+    argv, args, grid, cells, out = command
     atomic_write_text(os.path.join(out, "episodes.csv"),
                       per_episode_csv(grid, cells, [r.metrics for r in results], "episode"))
     outputs = ["episodes.csv", "summary.csv"]
@@ -297,15 +352,25 @@ def main(argv=None):
                 "algo_axes": {k: fmt[k] for k, _ in grid.algo}, "env_axes": {k: fmt[k] for k, _ in grid.env},
                 "default_env": DEFAULT_ENV, "num_updates": grid.updates, "chunk_updates": grid.chunk,
                 "jobs": jobs, "eval_episodes": args.eval_episodes, "summary_last_episodes": LAST,
-                "programs": len(cells), "run_keys": {c.label: r.spec.key() for c, r in zip(cells, results)},
+                "programs": programs, "run_keys": {c.label: r.spec.key() for c, r in zip(cells, results)},
                 "specs": {c.label: c.spec.as_dict() for c in cells}},
         seeds=grid.seeds, wall_time_s=time.time() - t0,
         train_wall_time_s={c.label: round(r.wall_time_s, 2) for c, r in zip(cells, results)},
         resumed_updates={c.label: r.resumed_from for c, r in zip(cells, results)}, outputs=outputs,
-        shell_command=shlex.join(["python", "-m", "experiments.sweep", *argv])))
-    print(f"wrote {out}/ ({len(cells)} programs, {sum(len(c.spec.runs()) for c in cells)} runs) "
-          f"in {time.time() - t0:.0f} s")
+        shell_command=shlex.join(["python", "-m", "experiments.sweep", *argv]), **extra))
+    print(f"wrote {out}/ ({len(cells)} cells in {len(programs)} programs, "
+          f"{sum(len(c.spec.runs()) for c in cells)} runs) in {time.time() - t0:.0f} s")
     return out
+
+
+def main(argv=None):
+    t0 = time.time()
+    command = prepare(sys.argv[1:] if argv is None else list(argv))
+    args = command.args
+    results, programs = train_cells(command.cells, args.checkpoints or os.path.join(command.out, "checkpoints"),
+                                    args.jobs, joint=not args.separate)
+    programs = list(dict.fromkeys(programs))
+    return write_outputs(command, results, programs, min(args.jobs, len(programs)), t0)
 
 
 if __name__ == "__main__":

@@ -79,6 +79,21 @@ def test_float_axes_are_vmapped_and_static_axes_make_cells():
     assert sweep.default_out(grid) == "results/sweeps/htron_goal_s0-19_sig0.25_u120_goal_xy=8_4+0_0"
 
 
+def test_cells_differing_only_in_method_and_static_algo_values_share_one_program():
+    cells = cells_of(["--methods", "htron", "ppo", "--seeds", "0-2", "--algo", "hidden_sizes=8;8,8",
+                      "--env", "episode_length=20,40"])
+    groups = sweep.program_groups(cells)
+    assert [len(g) for g in groups] == [4, 4]  # per episode length: 2 methods x 2 hidden_sizes
+    for group in groups:
+        assert len({c.spec.env_overrides for c in group}) == 1
+        assert {c.spec.method for c in group} == {"htron", "ppo"}
+    assert len(sweep.program_groups(cells, joint=False)) == 8
+    assert [len(g) for g in sweep.program_groups(cells + cells[:2])] == [4, 4]  # a repeated spec trains once
+    # a float axis only PPO has gives it another float grid, hence its own program
+    cells = cells_of(["--methods", "htron", "ppo", "--algo", "clip_eps=0.1,0.2"])
+    assert sorted(len(g) for g in sweep.program_groups(cells)) == [1, 1]
+
+
 def test_a_spec_without_float_grid_keeps_its_checkpoint_key():
     """Existing checkpoints stay valid: the key is today's formula when float_grid is empty."""
     spec = RunSpec("htron", "goal", seeds=(0, 1), num_updates=30)
@@ -205,3 +220,25 @@ def test_checkpoints_from_before_the_wall_time_field_still_restore(tmp_path, sha
     restored = run_sweep(spec, checkpoint_dir=str(tmp_path))
     assert restored.resumed_from == 4 and 0 <= restored.wall_time_s < result.wall_time_s
     np.testing.assert_array_equal(restored.metrics["return"], result.metrics["return"])
+
+
+def test_commands_trained_together_write_what_each_writes_alone(tmp_path, shared):
+    """experiments.sweep_many: ARGV (htron) and the same grid for Reinforce share one joint
+    program; ARGV's folder holds exactly the fixture's (alone) numbers, and both manifests name
+    the shared run."""
+    from experiments.sweep_many import run_commands
+
+    spec, result, _ = shared
+    a, b = [*ARGV, "--out", str(tmp_path / "a")], [*ARGV, "--methods", "reinforce", "--out", str(tmp_path / "b")]
+    outs = run_commands([a, b], str(tmp_path / "ckpt"), jobs=1)
+    assert outs == [str(tmp_path / "a"), str(tmp_path / "b")]
+    command = sweep.prepare(a)
+    alone = sweep.per_episode_csv(command.grid, command.cells, [result.metrics], "episode")
+    assert open(f"{outs[0]}/episodes.csv", newline="").read() == alone
+    assert {r["method"] for r in csv.DictReader(open(f"{outs[1]}/episodes.csv"))} == {"reinforce"}
+    ma, mb = (json.load(open(f"{o}/manifest.json")) for o in outs)
+    assert ma["shared_run"]["id"] == mb["shared_run"]["id"] and len(ma["shared_run"]["commands"]) == 2
+    assert ma["config"]["programs"] == mb["config"]["programs"] and ma["config"]["programs"][0].startswith("joint(")
+    assert ma["shell_command"].endswith(f"--out {tmp_path / 'a'}")
+    with pytest.raises(ValueError, match="same folder"):
+        run_commands([a, a], str(tmp_path / "ckpt"))
