@@ -12,8 +12,8 @@ hidden_sizes) separate values with ';' (quote it) or '/' and components with ','
 Each cell (method, scenario, static values) vmaps seeds x sigmas x every float hyperparameter
 of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every --env field
 make one cell per value. Cells that differ only in method and static --algo values train in ONE
-joint program (experiments/joint.py; each cell's numbers are the ones it gives alone, so
---separate changes only the speed). Programs run --jobs at a time in threads and checkpoint
+joint program (experiments/sweep_many.py; each cell's numbers are the ones it gives alone,
+so --separate changes only the speed). Programs run --jobs at a time in threads and checkpoint
 every --chunk updates: rerun the same command to resume a killed sweep. Writes to
 --out: episodes.csv (one row per training episode, a column per axis, then every episode
 metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and manifest.json.
@@ -41,7 +41,7 @@ import numpy as np
 from envs.config import SCENARIOS, NavConfig
 from experiments import grid as g
 from experiments.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
-                                episodes_per_update, float_leaves, run_sweep)
+                                episodes_per_update, float_leaves)
 from envs.presets import PRESETS, preset_overrides
 from htron_jax.train import make_config
 
@@ -155,57 +155,6 @@ def default_out(grid: Grid) -> str:
     if len(name) > 120:
         name = name[:100] + "_" + hashlib.sha1(name.encode()).hexdigest()[:8]
     return os.path.join("results", "sweeps", name)
-
-
-def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
-    """(SweepResult, program label) of each cell: every cell trained or resumed, `jobs` programs at
-    once (experiments.thread_pool), longest first. With `joint`, cells whose specs differ only in
-    method and algo overrides (experiments.joint.SHARED_FIELDS) share ONE program, whose numbers
-    are bit-identical to each cell's own; a spec given twice is trained once."""
-    from experiments.joint import run_joint_sweep
-    from experiments.thread_pool import Task, run_in_threads
-
-    groups = program_groups(cells, joint)
-
-    def task(group):
-        specs = [c.spec for c in group]
-
-        def run(progress, physics_threads, should_stop):
-            if len(specs) == 1:
-                return [run_sweep(specs[0], checkpoint_dir, progress=progress, physics_threads=physics_threads,
-                                  should_stop=should_stop)]
-            return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
-                                   should_stop=should_stop)
-
-        return Task(program_label(group), work(group), specs[0].num_updates, run)
-
-    done = run_in_threads([task(group) for group in groups], max(1, min(jobs, len(groups))))
-    by_key = {r.spec.key(): r for results in done for r in results}
-    program_of = {c.spec.key(): program_label(group) for group in groups for c in group}
-    return [by_key[c.spec.key()] for c in cells], [program_of[c.spec.key()] for c in cells]
-
-
-def work(group):
-    """Episodes per update of a program: its runs' (the thread pool's unit)."""
-    return sum(len(c.spec.runs()) * c.episodes_per_update for c in group)
-
-
-def program_groups(cells, joint: bool = True) -> list:
-    """The programs that train `cells`: lists of cells, the most work first. With `joint`, cells
-    whose specs agree on experiments.joint.SHARED_FIELDS share one; a repeated spec is kept once."""
-    from experiments.joint import SHARED_FIELDS
-
-    unique, groups = {}, {}
-    for cell in cells:
-        unique.setdefault(cell.spec.key(), cell)
-    for key, cell in unique.items():
-        groups.setdefault(tuple(getattr(cell.spec, f) for f in SHARED_FIELDS) if joint else key, []).append(cell)
-    return sorted(groups.values(), key=work, reverse=True)  # stable: ties keep the cells' order
-
-
-def program_label(group):
-    """A cell's label, or for a joint program its cells' labels joined."""
-    return group[0].label if len(group) == 1 else "joint(" + " + ".join(c.label for c in group) + ")"
 
 
 def run_axes(grid: Grid, cell: Cell):
@@ -367,6 +316,8 @@ def main(argv=None):
     t0 = time.time()
     command = prepare(sys.argv[1:] if argv is None else list(argv))
     args = command.args
+    from experiments.sweep_many import train_cells
+
     results, programs = train_cells(command.cells, args.checkpoints or os.path.join(command.out, "checkpoints"),
                                     args.jobs, joint=not args.separate)
     programs = list(dict.fromkeys(programs))
