@@ -73,7 +73,8 @@ def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
             return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
                                    should_stop=should_stop)
 
-        return Task(program_label(group), work(group), specs[0].num_updates, run)
+        name = group[0].label if len(group) == 1 else f"joint[{len(group)} cells: {group[0].label}, ...]"
+        return Task(name, work(group), specs[0].num_updates, run)  # a short name for the bar
 
     done = run_in_threads([task(group) for group in groups], max(1, min(jobs, len(groups))))
     by_key = {r.spec.key(): r for results in done for r in results}
