@@ -316,17 +316,17 @@ def main(argv=None):
         from experiments.study_planners import stage_planners
 
         stage_planners(args.quick)
+    loaded = []  # readings and R3 runs this run found complete (so `all` was not from scratch)
     if args.stage in ("learning", "all"):
         t1 = time.time()
         trained = stage_learning(args.quick, args.jobs)
-        loaded_readings = [r[0] for r in readings(args.quick) if r[0] not in trained]
+        loaded += [r[0] for r in readings(args.quick) if r[0] not in trained]
         write_manifest(settings(args.quick)["root"], "learning",
                        {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal",
                         "trained_by_this_run": trained,
                         "note": "other readings were complete and loaded; each learning/<reading>/manifest.json "
                                 "has its own training run"},
                        list(range(100, 106)), t1, ["learning.csv", "learning.png", "learning/*/"])
-    loaded = []  # readings and R3 runs this run found complete (so `all` was not from scratch)
     if args.stage in ("learnability", "all"):
         loaded += [f"R3 {label}" for label in stage_learnability(args.quick, args.jobs)]
     if args.stage in ("select", "all"):
@@ -336,8 +336,7 @@ def main(argv=None):
 
         stage_tune_chosen(args.quick, args.jobs)
     if args.stage == "all":  # the end-to-end time that bench-reproduce reports
-        write_manifest(settings(args.quick)["root"], "all", {"loaded": loaded_readings + loaded,
-                                                            "from_scratch": not (loaded_readings + loaded)},
+        write_manifest(settings(args.quick)["root"], "all", {"loaded": loaded, "from_scratch": not loaded},
                        list(range(100, 106)), t0, ["manifest_planners.json", "manifest_learning.json",
                                                    "learnability.json", "manifest_select.json", "manifest_tune.json"])
     print(f"study stage {args.stage} done in {time.time() - t0:.0f} s")
