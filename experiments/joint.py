@@ -80,6 +80,18 @@ def run_joint_sweep(specs: Sequence[RunSpec], checkpoint_dir: Optional[str] = No
                         (spec.num_updates - resumed) * n, resumed) for spec, n in zip(specs, steps)]
 
 
+def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str], episodes_per_update: int):
+    """A thread_pool Task that trains `specs` as one joint program (run_joint_sweep); the
+    reproduction's figure groups and the sweep CLI's joint cells both run through it."""
+    from experiments.thread_pool import Task
+
+    def run(progress, physics_threads, should_stop):
+        return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
+                               should_stop=should_stop)
+
+    return Task(name, episodes_per_update, specs[0].num_updates, run)
+
+
 def joint_program(specs: Sequence[RunSpec], physics_threads: Optional[int] = None):
     """(Program, env steps per update of each spec) of check_joint-ed `specs`; the train state
     and metrics are dicts by spec key."""

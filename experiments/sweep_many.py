@@ -58,23 +58,22 @@ def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
     once (experiments.thread_pool), longest first. With `joint`, cells whose specs differ only in
     method and algo overrides (experiments.joint.SHARED_FIELDS) share ONE program, whose numbers
     are bit-identical to each cell's own; a spec given twice is trained once."""
-    from experiments.joint import run_joint_sweep
+    from experiments.joint import joint_task
     from experiments.thread_pool import Task, run_in_threads
 
     groups = program_groups(cells, joint)
 
     def task(group):
-        specs = [c.spec for c in group]
+        if len(group) > 1:  # a short name for the bar; the manifest keeps every cell's label
+            return joint_task(f"joint[{len(group)} cells: {group[0].label}, ...]", [c.spec for c in group],
+                              checkpoint_dir, work(group))
+        spec = group[0].spec  # alone: run_sweep's checkpoint key, as before joint cells existed
 
         def run(progress, physics_threads, should_stop):
-            if len(specs) == 1:
-                return [run_sweep(specs[0], checkpoint_dir, progress=progress, physics_threads=physics_threads,
-                                  should_stop=should_stop)]
-            return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
-                                   should_stop=should_stop)
+            return [run_sweep(spec, checkpoint_dir, progress=progress, physics_threads=physics_threads,
+                              should_stop=should_stop)]
 
-        name = group[0].label if len(group) == 1 else f"joint[{len(group)} cells: {group[0].label}, ...]"
-        return Task(name, work(group), specs[0].num_updates, run)  # a short name for the bar
+        return Task(group[0].label, work(group), spec.num_updates, run)
 
     done = run_in_threads([task(group) for group in groups], max(1, min(jobs, len(groups))))
     by_key = {r.spec.key(): r for results in done for r in results}

@@ -36,8 +36,8 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
     `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
     """
-    from experiments.joint import checkpoint_complete, run_joint_sweep
-    from experiments.thread_pool import Task, run_in_threads
+    from experiments.joint import checkpoint_complete, joint_task
+    from experiments.thread_pool import run_in_threads
 
     scenarios = scenarios or FIGURES[figure][0]
     n_seeds = len(settings(quick)["seeds"])
@@ -54,14 +54,8 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
             groups[key] = cover
 
     def task(key):
-        specs = groups[key]
-
-        def run(progress, physics_threads, should_stop):
-            return run_joint_sweep(specs, checkpoint_dir(), progress=progress, physics_threads=physics_threads,
-                                   should_stop=should_stop)
-
         name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}"
-        return Task(name, n_seeds * len(specs), specs[0].num_updates, run)
+        return joint_task(name, groups[key], checkpoint_dir(), n_seeds * len(groups[key]))
 
     results = run_in_threads([task(k) for k in order], jobs or default_jobs())
     out = {(r.spec.method, key[0]): r for key, group in zip(order, results) for r in group
