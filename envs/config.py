@@ -49,7 +49,6 @@ class NavConfig:
     # v = (a[0] + 1) / 2 max_speed in [0, max_speed], a forward-speed command. Planners drive
     # forward only, so they behave the same under both.
     linear_command: str = "symmetric"
-    track_factor: float = 3.0  # effective / geometric track in the skid-steer mapping
     # Rewards (Eqs. 3-5)
     beta_goal: float = 10.0  # beta_g: goal bump height (halfway bump is beta_g / 2)
     sigma_goal: float = 0.05  # sigma_g (<= 0.1, paper), in `sigma_goal_units`
@@ -98,7 +97,7 @@ class NavConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 fail(f"{name} must be a non-negative integer, got {v!r}")
         positive = (
-            "terrain_size_m", "goal_radius", "max_speed", "max_yaw_rate", "track_factor",
+            "terrain_size_m", "goal_radius", "max_speed", "max_yaw_rate",
             "beta_goal", "sigma_goal", "heading_window", "d_collision", "tilt_limit",
             "flip_angle", "lidar_range", "lidar_height",
         )

@@ -39,3 +39,12 @@ def strong_float32(tree):
 
 def wrap_angle(a):
     return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+
+
+def quat_from_roll_pitch_yaw(roll, pitch, yaw):
+    """The (w, x, y, z) quaternion of Z-Y-X Euler angles: the inverse of `roll_pitch_yaw`."""
+    cr, sr = jnp.cos(roll / 2), jnp.sin(roll / 2)
+    cp, sp = jnp.cos(pitch / 2), jnp.sin(pitch / 2)
+    cy, sy = jnp.cos(yaw / 2), jnp.sin(yaw / 2)
+    return jnp.stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                      cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])

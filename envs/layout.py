@@ -94,3 +94,25 @@ def place_obstacles(cfg: NavConfig, rng, start, goal):
     wall_a = jnp.where(bad_wall[:, None], far, wall_a)
     wall_b = jnp.where(bad_wall[:, None], far + 1.0, wall_b)
     return {"tree_xy": tree_xy, "tree_r": tree_r, "wall_a": wall_a, "wall_b": wall_b}
+
+
+def resting_pose(heights, half_x: float, half_y: float, start, yaw, clearance: float = 0.02):
+    """(x, y, z, quaternion) that puts the robot down on the terrain at `start` facing `yaw`:
+    pitched and rolled to the plane of the ground under its four wheels, wheels `clearance`
+    above it. A level robot dropped onto a slope would start with its uphill wheels buried."""
+    from envs import robot, terrain
+    from envs.geometry import quat_from_roll_pitch_yaw, quat_to_mat
+
+    c, s = jnp.cos(yaw), jnp.sin(yaw)
+    wheels = jnp.array([robot.wheel_position(n) for n in robot.WHEEL_NAMES], jnp.float32)  # FL, RL, FR, RR
+    gx = start[0] + c * wheels[:, 0] - s * wheels[:, 1]
+    gy = start[1] + s * wheels[:, 0] + c * wheels[:, 1]
+    h = terrain.height_at(heights, half_x, half_y, gx, gy)
+    pitch = -jnp.arctan2((h[0] + h[2]) - (h[1] + h[3]), 2 * robot.WHEELBASE)
+    roll = jnp.arctan2((h[0] + h[1]) - (h[2] + h[3]), 2 * robot.TRACK)
+    quat = quat_from_roll_pitch_yaw(roll, pitch, yaw)
+    rot = quat_to_mat(quat)
+    centre_z = (rot @ wheels.T)[2]  # wheel centres relative to the chassis origin
+    # A wheel on a plane tilted by t touches it r / cos(t) below its centre, vertically.
+    z = jnp.max(h - centre_z) + robot.WHEEL_RADIUS / jnp.clip(rot[2, 2], 0.5, 1.0) + clearance
+    return jnp.concatenate([jnp.stack([start[0], start[1], z]), quat])

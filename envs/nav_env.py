@@ -30,6 +30,9 @@ Interpretation choices (the paper leaves them open), all configurable in `NavCon
   would produce NaN/inf keeps the previous state and ends the episode (`metrics['physics_error']`).
   The paper gives the range of a = (v, omega), not how v maps to a speed: `linear_command`
   "symmetric" (literal: v = a[0] max_speed, reverse allowed) or "forward" (v in [0, max_speed]).
+- The robot (`envs/robot.py`, `envs/drive.py`): (v, omega) are the set-points of body-level
+  drive servos; a zero command holds the pose latched when it became zero; `reset` puts the
+  robot down on the plane of the ground under its wheels (`layout.resting_pose`).
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import Env, State
 
-from envs import layout, lidar, robot, terrain
+from envs import drive, layout, lidar, robot, terrain
 from envs.config import NavConfig
 from envs.geometry import quat_to_mat, roll_pitch_yaw, strong_float32, wrap_angle
 from envs.physics import make_physics
@@ -124,14 +127,8 @@ class HtronNavEnv(Env):
             )
             heights = jnp.minimum(heights, self.hfield.z_scale)
         obstacles = layout.place_obstacles(cfg, k_obst, start, goal)
-        z0 = terrain.height_at(heights, self.hfield.half_x, self.hfield.half_y, start[0], start[1])
-        qpos = jnp.concatenate(
-            [
-                jnp.array([start[0], start[1], z0 + robot.WHEEL_RADIUS + robot.CHASSIS_Z + 0.05]),
-                jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)]),
-                jnp.zeros(self.mj_model.nq - 7),
-            ]
-        ).astype(jnp.float32)
+        pose = layout.resting_pose(heights, self.hfield.half_x, self.hfield.half_y, start, yaw)
+        qpos = jnp.concatenate([pose, jnp.zeros(self.mj_model.nq - 7)]).astype(jnp.float32)
         pstate = self.physics.init(qpos, jnp.zeros(self.mj_model.nv, jnp.float32))
         d0 = jnp.linalg.norm(goal - start)
         info = {
@@ -163,6 +160,7 @@ class HtronNavEnv(Env):
             "reached_halfway": zero,
             "counted_success": zero,  # success +1 paid this episode, not yet voided
             "failed": zero,  # a collision or a flip happened this episode
+            **drive.fresh_hold(),
         }
 
     def step(self, state: State, action: jax.Array) -> State:
@@ -175,7 +173,8 @@ class HtronNavEnv(Env):
         # NaN -> 0 then clip: any (Cauchy) sample is a valid command.
         bound = self.action_bound
         action = jnp.clip(jnp.nan_to_num(action, nan=0.0, posinf=bound, neginf=-bound), -bound, bound)
-        ctrl = self._wheel_speeds(action)
+        v, omega = self.action_to_velocity(action)
+        ctrl, hold = drive.setpoints(v, omega, state.pipeline_state.qpos, ep["holding"], ep["hold_pose"])
         hfield_data = None
         if cfg.randomize_terrain:
             hfield_data = robot.normalised_heights_jnp(info["heights"], self.hfield.z_scale)
@@ -231,6 +230,7 @@ class HtronNavEnv(Env):
             "reached_halfway": jnp.maximum(ep["reached_halfway"], first_halfway.astype(jnp.float32)),
             "counted_success": jnp.where(success_loss, 0.0, jnp.maximum(ep["counted_success"], success_gain * 1.0)),
             "failed": jnp.maximum(ep["failed"], (collided | flipped).astype(jnp.float32)),
+            **hold,
         }
         info.update(jax.tree.map(lambda f, n: jnp.where(done, f, n), fresh, ep_next))
         return state.replace(pipeline_state=strong_float32(pstate), obs=obs, reward=strong_float32(reward),
@@ -308,13 +308,10 @@ class HtronNavEnv(Env):
         """The command that means v = omega = 0."""
         return self.velocity_to_action(jnp.zeros(()), jnp.zeros(()))
 
-    def _wheel_speeds(self, action):
-        """Skid-steer kinematics: (v, omega) -> wheel angular speeds (FL, RL, FR, RR)."""
-        cfg = self.config
+    def _drive_setpoints(self, action):
+        """The drive servos' set-points for a moving command (no hold): what benchmarks step."""
         v, w = self.action_to_velocity(action)
-        half_track = cfg.track_factor * robot.TRACK / 2
-        left, right = (v - w * half_track) / robot.WHEEL_RADIUS, (v + w * half_track) / robot.WHEEL_RADIUS
-        return jnp.array([left, left, right, right])
+        return jnp.stack([v, jnp.zeros_like(v), w])
 
     def _observe(self, pstate, info):
         cfg = self.config

@@ -10,19 +10,10 @@ from inside `jit` through a batched `jax.pure_callback`, so whole training runs 
 jitted function; it cannot be differentiated through (nothing here needs that) and does not
 support per-episode terrain (the hfield lives in one C model).
 
-Known disagreement on hills (open; tests/test_physics.py::test_mjx_and_c_agree_on_default_hills
-is a strict xfail). Flat ground agrees; on the default hills a 2 s spin (omega = 0.8) turns
-1.68 / 1.68 / 1.58 rad in C and 1.44 / 1.36 / 1.59 rad in MJX (goal / obstacles / terrain), and
-a spin-drive-arc sequence ends 0.66 / 0.69 / 0.16 m and 0.23 / 0.26 / 0.15 rad apart. Measured causes, neither engine "right":
-- Contact sets differ: C makes one capsule-hfield contact per touched prism (1-6 per wheel), MJX
-  up to 4 per wheel (sometimes a duplicate point with a neighbour prism's normal), then keeps the
-  8 deepest of all wheels (`max_contact_points`). Raising it to 16 or -1 changed the spin < 1 %.
-- Newton's 4 iterations do not converge on hills: at 20 iterations the goal spin agrees to 1 %
-  (C 1.53, MJX 1.51) but obstacles still differs 15 % (C 1.66, MJX 1.42).
-- dt 0.02 is not converged in either engine: the C spin at dt 0.002 is 1.90 / 1.49 / 1.76 rad,
-  i.e. C at dt 0.02 is off by -16 / +13 / -5 % and MJX by -24 / -9 / -10 %. Halving dt or elliptic
-  cones did not close the gap (obstacles stayed 0.23-0.92 m apart). The wheels chatter (often
-  < 4 in contact) while skid-steering, in both engines and on flat ground too.
+The two engines drive the same robot: the drive is three velocity servos on a rigid body
+(see `envs/robot.py`, `envs/drive.py`), so wheel-friction stick-slip, whose contact sets the
+engines compute differently, no longer decides where the robot goes. `make bench-physics`
+measures the agreement, convergence and parking (README "Physics").
 """
 
 from __future__ import annotations

@@ -1,15 +1,27 @@
 """Husky-class skid-steer robot on a heightfield, as MJCF.
 
-Why the odd choices (measured on a prototype, see README "Physics"):
-- Wheels are *capsules*: MJX's JAX backend has no cylinder-heightfield pair, and its
-  sphere-heightfield contact produced false 0.5 m deep contacts on slopes >= 35 deg.
-- The chassis does not collide. Obstacles are analytic shapes seen by the lidar and the
-  episode ends on collision or tilt, so no chassis contact is ever needed.
-- dt 0.02 x 5 substeps (control period 0.1 s, paper), Newton with 4 iterations / 4 line
-  search steps, implicitfast: the cheapest settings that were stable (1 iteration gave NaN,
-  dt 0.05 with 2 iterations gave false tip-overs).
-- Wheel armature 0.5 and an effective track ~2x the geometric one in the (v, omega) -> wheel
-  mapping (Husky's own controller uses ~1.9x) make skid-steer turning follow the command.
+Why this model (issue 16; measured with `make bench-physics`, README "Physics"):
+- A body-level drive. Skid-steering through wheel friction made MJX and MuJoCo C different
+  robots on every hill (up to 1.7 m and 40 % of yaw apart after 6.5 s), unconverged in dt, with
+  chattering wheels. Here three velocity servos act at the ground point under the chassis in
+  the chassis frame (forward, lateral with set-point 0, yaw rate), with force limits standing in
+  for traction; the wheels are frictionless capsule supports (condim 1) fixed to the chassis.
+  The engines agree to centimetres and both are within ~2 % of a dt 0.002 reference.
+- DRIVE_MAX_FORCE 330 N (0.67 m g, the motors): climbs 35 deg, cannot wheelie from rest on
+  25 deg. LATERAL_MAX_FORCE 490 N (tyre grip, friction 1.0): standing sideways on a slope it
+  tips before it slides, as a rubber-tyred robot does.
+- CHASSIS_COM_Z: the chassis box (42 of the 50 kg) sits 6 cm above the body origin, putting the
+  centre of mass 0.30 m above the ground: the robot tips backwards beyond
+  ~40.6 deg and sideways beyond ~43.7 deg, as the paper's terrain scenario needs.
+- Kv 2000 N s/m (yaw 200 N m s/rad): a 25 ms time constant; much stiffer servos saturate
+  every step and the engines part ways again (measured at 3e5). Parking is `envs/drive.py`'s
+  position hold, not a stiffer servo.
+- Wheels are *capsules*: MJX has no cylinder-heightfield pair, and its sphere-heightfield
+  contact produced false 0.5 m deep contacts on slopes >= 35 deg.
+- The chassis does not collide: obstacles are analytic shapes seen by the lidar and the
+  episode ends on collision or tilt.
+- dt 0.02 x 5 substeps (control period 0.1 s, paper), Newton 4 / 4 line-search iterations,
+  implicitfast.
 """
 
 from __future__ import annotations
@@ -28,9 +40,12 @@ WHEEL_HALF_WIDTH = 0.05
 WHEELBASE = 0.512  # front-rear axle distance
 TRACK = 0.5708  # left-right wheel distance
 CHASSIS_Z = 0.10  # chassis centre above the axle plane
-WHEEL_ARMATURE = 0.5
-WHEEL_KV = 25.0  # velocity-servo gain, N m s / rad
-WHEEL_MAX_TORQUE = 25.0  # N m per wheel
+CHASSIS_COM_Z = 0.06  # chassis box (and its mass) above the body origin
+DRIVE_KV = 2000.0  # forward and lateral servo gain, N s / m
+DRIVE_KV_YAW = 200.0  # yaw-rate servo gain, N m s / rad
+DRIVE_MAX_FORCE = 330.0  # N, forward (the motors' limit)
+LATERAL_MAX_FORCE = 490.0  # N, sideways (tyre grip, friction 1.0 x m g)
+DRIVE_MAX_TORQUE = 100.0  # N m about the chassis z axis
 TIMESTEP = 0.02
 SUBSTEPS = 5  # control period 0.1 s
 SOLVER_ITERATIONS = 4
@@ -51,27 +66,11 @@ class HfieldSpec:
     base: float = 1.0  # thickness below zero, only matters for rendering
 
 
-def robot_xml(hfield: HfieldSpec) -> str:
-    """The MJCF string; heights are written into `model.hfield_data` afterwards."""
+def mjcf(hfield: HfieldSpec, chassis_children: str, actuators: str, ground_condim: int = 1) -> str:
+    """The model around the chassis: options, terrain, the chassis body with its lidar and drive
+    sites; `chassis_children` (the wheels) and `actuators` are MJCF fragments."""
     hx, hy, hz = CHASSIS_HALF_SIZE
-    wheels = []
-    for name in WHEEL_NAMES:
-        x = WHEELBASE / 2 if name.startswith("front") else -WHEELBASE / 2
-        y = TRACK / 2 if name.endswith("left") else -TRACK / 2
-        wheels.append(
-            f"""
-      <body name="{name}" pos="{x} {y} {-CHASSIS_Z}">
-        <joint name="{name}" type="hinge" axis="0 1 0" armature="{WHEEL_ARMATURE}" damping="0.1"/>
-        <geom name="{name}" type="capsule" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}"
-              zaxis="0 1 0" mass="{WHEEL_MASS}" friction="1.0 0.01 0.001" condim="3"
-              contype="1" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
-      </body>"""
-        )
-    actuators = "\n".join(
-        f'    <velocity name="{n}" joint="{n}" kv="{WHEEL_KV}" forcelimited="true" '
-        f'forcerange="{-WHEEL_MAX_TORQUE} {WHEEL_MAX_TORQUE}"/>'
-        for n in WHEEL_NAMES
-    )
+    friction = ' friction="1.0 0.01 0.001"' if ground_condim > 1 else ""
     return f"""
 <mujoco model="husky_skid_steer">
   <compiler angle="radian" autolimits="true"/>
@@ -91,12 +90,13 @@ def robot_xml(hfield: HfieldSpec) -> str:
   <worldbody>
     <light pos="0 0 40" dir="0 0 -1" directional="true"/>
     <geom name="terrain" type="hfield" hfield="terrain" material="ground"
-          contype="0" conaffinity="1" friction="1.0 0.01 0.001" condim="3"/>
+          contype="0" conaffinity="1"{friction} condim="{ground_condim}"/>
     <body name="chassis" pos="0 0 1">
       <freejoint name="root"/>
-      <geom name="chassis" type="box" size="{hx} {hy} {hz}" mass="{CHASSIS_MASS}"
+      <geom name="chassis" type="box" size="{hx} {hy} {hz}" mass="{CHASSIS_MASS}" pos="0 0 {CHASSIS_COM_Z}"
             contype="0" conaffinity="0" material="body"/>
-      <site name="lidar" pos="0.2 0 {hz + 0.2}" size="0.05"/>{''.join(wheels)}
+      <site name="lidar" pos="0.2 0 {hz + 0.2}" size="0.05"/>
+      <site name="drive" pos="0 0 {-CHASSIS_Z - WHEEL_RADIUS}" size="0.02"/>{chassis_children}
     </body>
   </worldbody>
   <actuator>
@@ -104,6 +104,31 @@ def robot_xml(hfield: HfieldSpec) -> str:
   </actuator>
 </mujoco>
 """
+
+
+def wheel_position(name: str) -> tuple:
+    return (WHEELBASE / 2 if name.startswith("front") else -WHEELBASE / 2,
+            TRACK / 2 if name.endswith("left") else -TRACK / 2, -CHASSIS_Z)
+
+
+def robot_xml(hfield: HfieldSpec) -> str:
+    """The MJCF string; heights are written into `model.hfield_data` afterwards.
+
+    Wheels are frictionless supports fixed to the chassis (condim 1: normal force only); the
+    three drive servos act at the `drive` site (the ground point under the chassis, so traction
+    pitches and rolls the robot as tyre forces do), in the chassis frame: forward speed, lateral
+    speed (set-point 0: no sideways slip below the force limit) and yaw rate."""
+    wheels = "".join(
+        f"""
+      <geom name="{n}" type="capsule" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}" pos="{x} {y} {z}"
+            zaxis="0 1 0" mass="{WHEEL_MASS}" condim="1" contype="1" conaffinity="0" rgba="0.1 0.1 0.1 1"/>"""
+        for n in WHEEL_NAMES for x, y, z in [wheel_position(n)])
+    f, lat, t = DRIVE_MAX_FORCE, LATERAL_MAX_FORCE, DRIVE_MAX_TORQUE
+    servo = '    <velocity name="{0}" site="drive" gear="{1}" kv="{2}" forcelimited="true" forcerange="{3} {4}"/>'
+    actuators = "\n".join([servo.format("forward", "1 0 0 0 0 0", DRIVE_KV, -f, f),
+                           servo.format("lateral", "0 1 0 0 0 0", DRIVE_KV, -lat, lat),
+                           servo.format("yaw", "0 0 0 0 0 1", DRIVE_KV_YAW, -t, t)])
+    return mjcf(hfield, wheels, actuators)
 
 
 def build_model(hfield: HfieldSpec, heights: np.ndarray) -> mujoco.MjModel:

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from envs import robot
+from envs import drive, robot
 from experiments.bench import physics_checks as pc
 from experiments.bench.physics import parse_args
-from experiments.bench.physics_model import Candidate, applied, contact_edit, suspension_edit
+from experiments.bench.physics_model import LEGACY, Candidate, applied, contact_edit
 
 
 def traj(xy, yaw, z=0.3):
@@ -64,16 +64,30 @@ def test_tilt_of_a_rolled_body():
 
 
 def test_candidate_is_installed_and_restored():
-    kv, xml = robot.WHEEL_KV, robot.robot_xml
-    cand = Candidate("t", {"WHEEL_KV": 99.0}, contact_edit(solimp="0.99 0.999 0.001") + suspension_edit(2e4, 500))
+    kv, xml, setpoints = robot.DRIVE_KV, robot.robot_xml, drive.setpoints
+    cand = Candidate("t", {"DRIVE_KV": 99.0}, contact_edit(solimp="0.99 0.999 0.001"))
     hf = robot.HfieldSpec(8, 8, 5.0, 5.0, 1.0)
     with applied(cand):
-        assert robot.WHEEL_KV == 99.0
+        assert robot.DRIVE_KV == 99.0
         model = robot.build_model(hf, np.zeros((8, 8)))
-        assert model.nq == 7 + 8  # a slide and a hinge per wheel
+        assert model.actuator_gainprm[model.actuator("forward").id][0] == 99.0
         assert np.allclose(model.geom_solimp[model.geom("terrain").id][:2], [0.99, 0.999])
-    assert robot.WHEEL_KV == kv and robot.robot_xml is xml
-    assert robot.build_model(hf, np.zeros((8, 8))).nq == 7 + 4
+    assert robot.DRIVE_KV == kv and robot.robot_xml is xml and drive.setpoints is setpoints
+    model = robot.build_model(hf, np.zeros((8, 8)))
+    assert model.nq == 7 and model.nu == 3  # a rigid body with three drive servos
+
+
+def test_legacy_candidate_is_the_wheel_robot():
+    """The pre-issue-16 robot: four hinged wheels with friction and a wheel-speed map."""
+    import jax.numpy as jnp
+
+    hf = robot.HfieldSpec(8, 8, 5.0, 5.0, 1.0)
+    with applied(LEGACY):
+        model = robot.build_model(hf, np.zeros((8, 8)))
+        assert model.nq == 7 + 4 and model.nu == 4
+        assert model.geom_condim[model.geom("front_left").id] == 3
+        ctrl, _ = drive.setpoints(jnp.asarray(1.0), jnp.asarray(0.0), jnp.zeros(11), 0.0, jnp.zeros(3))
+    np.testing.assert_allclose(np.asarray(ctrl), np.full(4, 1.0 / robot.WHEEL_RADIUS), rtol=1e-6)
 
 
 @pytest.mark.parametrize("cand,match", [
@@ -103,28 +117,6 @@ def test_cli_refuses_unknown_names():
         parse_args(["--scenarios", "moon"])
     args = parse_args(["--quick"])
     assert args.candidates[0] == "current" and args.scenarios == ["goal"] and "quick" in args.out
-
-
-def test_c_backend_with_act_integrates_the_wheel_speed_command():
-    """intvelocity: act is the integral of the commanded wheel speed; the act-carrying C backend
-    must carry it from one control step to the next (CPhysics would refuse this model)."""
-    import jax
-    import jax.numpy as jnp
-
-    from experiments.bench.physics_act import CActPhysics, intvelocity_edit
-
-    hf = robot.HfieldSpec(8, 8, 5.0, 5.0, 1.0)
-    with applied(Candidate("iv", {}, intvelocity_edit(1000.0, 25.0))):
-        model = robot.build_model(hf, np.zeros((8, 8)))
-        phys = CActPhysics(model, nthread=1)
-        qpos = jnp.asarray(model.qpos0, jnp.float32).at[2].set(0.3)
-        s = phys.init(qpos, jnp.zeros(model.nv, jnp.float32))
-        ctrl = jnp.array([1.0, 1.0, -2.0, -2.0])
-        step = jax.jit(phys.step)
-        s = step(step(s, ctrl), ctrl)
-    period = robot.TIMESTEP * robot.SUBSTEPS
-    np.testing.assert_allclose(np.asarray(s.act), 2 * period * np.array([1, 1, -2, -2]), rtol=1e-5)
-    assert float(s.time) == pytest.approx(2 * period, rel=1e-5)
 
 
 def test_reference_pins_the_effective_contact_time_constant():

@@ -164,7 +164,7 @@ def run_mjx_raw(spec):
     t_build = time.perf_counter()
     env, state0 = env_and_states(spec["env"], "mjx", batch)
     chunked = batch > CHUNK
-    ctrl = jax.vmap(env._wheel_speeds)(jnp.asarray(actions(batch)))
+    ctrl = jax.vmap(env._drive_setpoints)(jnp.asarray(actions(batch)))
     data0 = state0.pipeline_state
     call = _looped(env.physics.step, chunked, data0, ctrl)
     setup_s = time.perf_counter() - t_build
@@ -193,7 +193,7 @@ def run_c_rollout(spec):
     initial = np.concatenate(
         [np.zeros((batch, 1)), np.asarray(ps.qpos, np.float64), np.asarray(ps.qvel, np.float64)], axis=1
     )
-    wheel = np.asarray(jax.vmap(env._wheel_speeds)(jnp.asarray(actions(batch))), np.float64)[:, None, :]
+    wheel = np.asarray(jax.vmap(env._drive_setpoints)(jnp.asarray(actions(batch))), np.float64)[:, None, :]
     nthread = os.cpu_count() or 1
     datas = [mujoco.MjData(model) for _ in range(nthread)]
     pool = mujoco.rollout.Rollout(nthread=nthread)

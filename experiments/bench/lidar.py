@@ -165,7 +165,7 @@ def main(argv=None):
             if not name.startswith(("trees", "terrain", "scan")) and tag:
                 continue
             fns[tag + name] = looped(f)
-    fns["physics"] = looped(lambda s: env.physics.step(s.pipeline_state, env._wheel_speeds(jnp.array([0.4, 0.2]))))
+    fns["physics"] = looped(lambda s: env.physics.step(s.pipeline_state, env._drive_setpoints(jnp.array([0.4, 0.2]))))
     fns["env.step"] = looped(lambda s: env.step(s, jnp.array([0.4, 0.2])))
     others = [("htron_goal", {})] + [("htron_obstacles", dict([_option(o)])) for o in args.option]
     for name, override in others:

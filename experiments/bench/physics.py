@@ -4,12 +4,13 @@ cost; for the current model and candidate models side by side in one run.
 
     python -m experiments.bench.physics                    # full: current + candidates
     python -m experiments.bench.physics --quick            # goal scene, 2 layouts, ~1/4 the time
-    python -m experiments.bench.physics --candidates current,hold,hold_dt005
+    python -m experiments.bench.physics --candidates current         # without the legacy robot
 
 Points (issue 16): 1 agreement (end-point gap, yaw-change gap of MJX against C), 2 convergence
 (each backend against C at dt 0.002 and 50/50 iterations), 3 parking creep (zero command,
 2 s..12 s), 4 paper checks (flat tracking, 35 deg climb, tipping, bad actions; C backend
-unless --paper-backends says more), 5 cost (env steps/s at batch 36 on htron_goal/calibrated).
+and MJX by default), 5 cost (C env steps/s at batch 36 on htron_goal/calibrated, against the
+legacy wheel robot of before issue 16, measured in the same run).
 Writes results/physics/physics.json (a manifest with every number) and physics.png.
 """
 
@@ -22,7 +23,7 @@ import time
 import numpy as np
 
 from experiments.bench import physics_suite as suite
-from experiments.bench.physics_model import CANDIDATES, DEFAULT_CANDIDATES
+from experiments.bench.physics_model import CANDIDATES, DEFAULT_CANDIDATES, LEGACY
 from experiments.bench.physics_plot import plot
 from experiments.bench.physics_checks import scratch_folder
 from experiments.common.provenance import atomic_write_json, manifest
@@ -38,7 +39,7 @@ def parse_args(argv=None):
                         "'current' is always run, first")
     p.add_argument("--scenarios", default=None, help="comma-separated subset of goal,obstacles,terrain")
     p.add_argument("--layouts", type=int, default=None, help="random calibrated layouts per scenario (default 6)")
-    p.add_argument("--paper-backends", default="c", help="backends for the point-4 checks: c, mjx or c,mjx")
+    p.add_argument("--paper-backends", default="c,mjx", help="backends for the point-4 checks: c, mjx or c,mjx")
     p.add_argument("--out", default=None, help=f"output folder (default {OUT_DIR}, or results/quick/physics with --quick)")
     args = p.parse_args(argv)
     names = [n for n in args.candidates.split(",") if n]
@@ -80,7 +81,7 @@ def _within(value, target):
     return value is not None and value <= target
 
 
-def summarise(motion, paper, rates, current_rate):
+def summarise(motion, paper, rates):
     """Worst case of each criterion over every start and command, and whether it meets its target."""
     t = suite.TARGETS
     ag = [m["agreement_mjx_vs_c"][c] for m in motion.values() for c in m["agreement_mjx_vs_c"]]
@@ -93,6 +94,9 @@ def summarise(motion, paper, rates, current_rate):
         **{f"convergence_{b}_path_pct": _worst([c["path_err_pct"] for c in conv[b]]) for b in conv},
         **{f"creep_{b}_m": _worst([m["creep_m"][b] for m in motion.values()]) for b in ("c", "mjx")},
         "any_nan": any(v for m in motion.values() for v in m["nan"].values()),
+        "flip_disagreements_mjx_vs_c": sum(sum(a["flip_disagrees"]) for a in ag),
+        "flips_in_both_engines": sum(sum(all(f) for f in a["flipped"]) for a in ag),
+        **{f"flip_disagreements_{b}_vs_reference": sum(sum(c["flip_disagrees"]) for c in conv[b]) for b in conv},
     }
     for b, p in paper.items():
         out[f"flat_v_pct_{b}"] = _worst([f["v_err_pct"] for f in p["flat"]])
@@ -102,15 +106,16 @@ def summarise(motion, paper, rates, current_rate):
     out["cost_batch"] = rates.get("batch")
     out["c_steps_per_s"] = round(rates.get("c", float("nan")), 1)
     out["mjx_over_c"] = round(rates.get("mjx", float("nan")) / rates.get("c", float("nan")), 3)
-    out["c_cost_ratio_vs_current"] = round(rates.get("c", float("nan")) / current_rate, 3) if current_rate else None
     meets = {
-        "1_agreement": out["end_gap_m"] <= t["end_gap_m"] and out["yaw_gap_pct"] <= t["yaw_gap_pct"],
-        "2_convergence": max(out["convergence_c_pct"], out["convergence_mjx_pct"]) <= t["convergence_pct"],
+        "1_agreement": (out["end_gap_m"] <= t["end_gap_m"] and out["yaw_gap_pct"] <= t["yaw_gap_pct"]
+                        and not out["flip_disagreements_mjx_vs_c"]),
+        "2_convergence": (max(out["convergence_c_pct"], out["convergence_mjx_pct"]) <= t["convergence_pct"]
+                          and not any(out[f"flip_disagreements_{b}_vs_reference"] for b in conv)),
         "3_parking": max(out["creep_c_m"], out["creep_mjx_m"]) <= t["creep_m"],
         "4_paper": bool(paper) and all(out[f"paper_checks_{b}"] and _within(out[f"flat_v_pct_{b}"], t["flat_v_pct"])
                                        and _within(out[f"flat_omega_pct_{b}"], t["flat_omega_pct"]) for b in paper)
                    and not out["any_nan"],
-        "5_cost": out["c_cost_ratio_vs_current"] is not None and out["c_cost_ratio_vs_current"] >= t["cost_ratio_vs_current"],
+        "5_cost": None,  # set in main once the legacy robot's rate is known
     }
     return {**out, "meets": meets}
 
@@ -124,26 +129,30 @@ def main(argv=None):
               "suite": suite.SUITE, "ramp_suite": {k: {"start_yaw": y, "commands": c} for k, (y, c) in suite.RAMP_SUITE.items()},
               "ramp_deg": suite.RAMP_DEG, "targets": suite.TARGETS, "settle_steps": suite.SETTLE_STEPS,
               "paper_backends": args.paper_backends,
-              "definitions": {"end_gap_m": "|xy_mjx(12 s) - xy_c(12 s)|",
+              "definitions": {"end_gap_m": "|xy_mjx(t) - xy_c(t)|, t = 12 s or the first step either tips past 60 deg",
                               "yaw_gap_pct": "100 |dyaw_a - dyaw_b| / max(|dyaw_b|, 1 rad), b = C (point 1) or the reference (point 2)",
                               "path_err_pct": "100 |path_a - path_b| / max(path_b, 1 m)",
                               "creep_m": "|xyz(12 s) - xyz(2 s)| under env.rest_action()",
                               "steps_per_s": f"htron_goal/calibrated: {args.layouts * len(suite.SUITE)} envs ({args.layouts} layouts x "
                                              f"{len(suite.SUITE)} commands) x 120 control steps / wall time of a second "
                                              "jitted rollout call (batch 36 at the default 6 layouts)"}}
-    results, current_rate = {}, None
+    results = {}
     for name in args.candidates:
         cand = CANDIDATES[name]
         print(f"[{name}] {cand.note}", flush=True)
         motion, rates = suite.measure_motion(cand, args.scenarios, args.layouts, folder)
         paper = {b: suite.measure_paper(cand, folder, b) for b in args.paper_backends}
-        current_rate = rates.get("c") if name == "current" else current_rate
-        results[name] = {"summary": summarise(motion, paper, rates, current_rate), "rates": rates,
+        results[name] = {"summary": summarise(motion, paper, rates), "rates": rates,
                          "motion": motion, "paper": paper}
         print(f"  {name}: {results[name]['summary']}", flush=True)
         out = manifest(config=config, seeds=config["layout_keys"], wall_time_s=time.perf_counter() - t0,
                        complete=False, load=list(os.getloadavg()), results=results)
         atomic_write_json(os.path.join(args.out, "physics.json"), out)
+    legacy = results.get(LEGACY.name, {}).get("rates", {}).get("c")
+    for r in results.values():  # point 5: today's robot against the pre-issue-16 one, same run
+        ratio = round(r["rates"]["c"] / legacy, 3) if legacy and "c" in r["rates"] else None
+        r["summary"]["c_cost_ratio_vs_legacy"] = ratio
+        r["summary"]["meets"]["5_cost"] = ratio is not None and ratio >= suite.TARGETS["cost_ratio_vs_legacy"]
     out = manifest(config=config, seeds=config["layout_keys"], wall_time_s=time.perf_counter() - t0,
                    complete=True, load=list(os.getloadavg()), results=results)
     atomic_write_json(os.path.join(args.out, "physics.json"), out)

@@ -17,8 +17,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 
-from envs import nav_env, robot
-from experiments.bench.physics_act import intvelocity_edit, make_physics_with_act
+from envs import drive, robot
+from experiments.bench import physics_legacy
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,10 +27,14 @@ class Candidate:
     constants: dict = dataclasses.field(default_factory=dict)  # envs.robot NAME -> value
     xml_edits: tuple = ()  # (old, new): each `old` must occur in robot_xml's output
     note: str = ""
+    xml_fn: object = None  # HfieldSpec -> MJCF, replacing envs.robot.robot_xml
+    setpoints_fn: object = None  # replacing envs.drive.setpoints (same signature)
 
     def describe(self) -> dict:
         return {"name": self.name, "constants": dict(self.constants),
-                "xml_edits": [list(e) for e in self.xml_edits], "note": self.note}
+                "xml_edits": [list(e) for e in self.xml_edits], "note": self.note,
+                "xml_fn": getattr(self.xml_fn, "__qualname__", None),
+                "setpoints_fn": getattr(self.setpoints_fn, "__qualname__", None)}
 
 
 def _check(candidate: Candidate):
@@ -48,10 +52,11 @@ def applied(candidate: Candidate):
     """Install `candidate` into `envs.robot` inside the block; restore everything after."""
     _check(candidate)
     saved = {k: getattr(robot, k) for k in candidate.constants}
-    base_xml, base_make = robot.robot_xml, nav_env.make_physics
+    base_xml, base_setpoints = robot.robot_xml, drive.setpoints
+    source = candidate.xml_fn or base_xml
 
     def edited_xml(hfield):
-        xml = base_xml(hfield)
+        xml = source(hfield)
         for old, new in candidate.xml_edits:
             if old not in xml:
                 raise ValueError(f"candidate {candidate.name!r}: MJCF edit target {old!r} not found")
@@ -62,26 +67,15 @@ def applied(candidate: Candidate):
         for k, v in candidate.constants.items():
             setattr(robot, k, v)
         robot.robot_xml = edited_xml
-        nav_env.make_physics = make_physics_with_act(base_make)
+        drive.setpoints = candidate.setpoints_fn or base_setpoints
         yield candidate
     finally:
-        robot.robot_xml, nav_env.make_physics = base_xml, base_make
+        robot.robot_xml, drive.setpoints = base_xml, base_setpoints
         for k, v in saved.items():
             setattr(robot, k, v)
 
 
-CURRENT = Candidate("current", note="envs/robot.py as committed")
-
-
-def suspension_edit(stiffness: float, damping: float, travel: float = 0.05, armature: float = 0.0) -> tuple:
-    """A passive vertical slide joint in each wheel body (before its hinge), so all four wheels
-    share the load instead of three carrying it (a rigid 4-wheel chassis is indeterminate)."""
-    old = '<joint name="{n}" type="hinge"'
-    return tuple(
-        (old.format(n=n), f'<joint name="{n}_susp" type="slide" axis="0 0 1" stiffness="{stiffness}" '
-                          f'damping="{damping}" armature="{armature}" range="{-travel} {travel}"/>\n        ' + old.format(n=n))
-        for n in robot.WHEEL_NAMES
-    )
+CURRENT = Candidate("current", note="envs/robot.py as committed: body-level drive servos, frictionless wheels")
 
 
 def contact_edit(solref: str | None = None, solimp: str | None = None) -> tuple:
@@ -91,14 +85,6 @@ def contact_edit(solref: str | None = None, solimp: str | None = None) -> tuple:
     wheels = tuple((f'<geom name="{n}" type="capsule"', f'<geom name="{n}"{attrs} type="capsule"')
                    for n in robot.WHEEL_NAMES)
     return wheels + (('<geom name="terrain" type="hfield"', f'<geom name="terrain"{attrs} type="hfield"'),)
-
-
-def wheel_joint_edit(**attrs) -> tuple:
-    """Extra attributes on each wheel hinge (e.g. frictionloss: a dry-friction brake)."""
-    extra = " ".join(f'{k}="{v}"' for k, v in attrs.items())
-    return tuple((f'<joint name="{n}" type="hinge" axis="0 1 0" armature="{robot.WHEEL_ARMATURE}" damping="0.1"/>',
-                  f'<joint name="{n}" type="hinge" axis="0 1 0" armature="{robot.WHEEL_ARMATURE}" damping="0.1" {extra}/>')
-                 for n in robot.WHEEL_NAMES)
 
 
 # Reference for convergence: the C engine at a 10x smaller timestep, iterations to converge.
@@ -116,26 +102,11 @@ def reference_of(candidate: Candidate) -> Candidate:
         dt = candidate.constants.get("TIMESTEP", robot.TIMESTEP)
         edits = edits + contact_edit(solref=f"{max(DEFAULT_TIMECONST, 2 * dt):g} 1")
     return Candidate(f"{candidate.name}@reference", {**candidate.constants, **REFERENCE}, edits,
-                     "dt 0.002 x 50, Newton 50/50 iterations (C engine), same effective contact solref")
+                     "dt 0.002 x 50, Newton 50/50 iterations (C engine), same effective contact solref",
+                     xml_fn=candidate.xml_fn, setpoints_fn=candidate.setpoints_fn)
 
 
-def option_edit(**attrs) -> tuple:
-    """Extra <option> attributes (e.g. impratio="10", cone="elliptic")."""
-    cone = attrs.pop("cone", None)
-    edits = [('solver="Newton"', 'solver="Newton" ' + " ".join(f'{k}="{v}"' for k, v in attrs.items()))] if attrs else []
-    if cone:
-        edits.append(('cone="pyramidal"', f'cone="{cone}"'))
-    return tuple(edits)
-
-
-# Research candidates (scratch sweeps in the physics helper's report, issue 16). A parked robot
-# creeps because a velocity servo at zero command is only damping (creep = holding torque / kv);
-# intvelocity holds the integrated wheel angle instead. What is left is MuJoCo's soft-friction
-# slip (R f / B), which a stiffer contact time constant shrinks, and refsafe only allows that
-# at a smaller timestep.
-_HOLD = intvelocity_edit(kp=200.0, kv=25.0)  # kp 1000 parked alike but broke flat-ground MJX/C agreement
-HOLD = Candidate("hold", {}, _HOLD, "intvelocity wheels (kp 200, kv 25): zero command holds the wheel angle")
-HOLD_DT005 = Candidate("hold_dt005", {"TIMESTEP": 0.005, "SUBSTEPS": 20}, _HOLD,
-                       "intvelocity wheels + dt 0.005 x 20 (contact solref 0.02 no longer raised to 0.04)")
-CANDIDATES = {c.name: c for c in (CURRENT, HOLD, HOLD_DT005)}
-DEFAULT_CANDIDATES = ("current", "hold")  # a full run of two fits `make bench-physics`'s 30 min
+LEGACY = Candidate("legacy_wheels", {"CHASSIS_COM_Z": 0.0}, note="the robot model to 8d9c77c (skid-steer through wheel friction), with today's reset",
+                   xml_fn=physics_legacy.wheel_xml, setpoints_fn=physics_legacy.wheel_setpoints)
+CANDIDATES = {c.name: c for c in (CURRENT, LEGACY)}
+DEFAULT_CANDIDATES = ("current", "legacy_wheels")  # the cost and the old disagreement, side by side

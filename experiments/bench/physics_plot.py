@@ -48,7 +48,7 @@ def plot(results, targets, path):
     lines = ["worst case / target met?"]
     for n in names:
         s = results[n]["summary"]
-        lines.append(f"{n}: C {s['c_steps_per_s']:.0f} steps/s (x{s['c_cost_ratio_vs_current']} of current), "
+        lines.append(f"{n}: C {s['c_steps_per_s']:.0f} steps/s (x{s.get('c_cost_ratio_vs_legacy')} of legacy), "
                      f"MJX/C {s['mjx_over_c']}")
         lines.append("   " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in s["meets"].items()))
         lines.append(f"   gap {s['end_gap_m']} m / {s['yaw_gap_pct']} %, conv C {s['convergence_c_pct']} % "

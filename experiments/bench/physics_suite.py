@@ -19,6 +19,7 @@ from experiments.bench import physics_checks as pc
 from experiments.bench.physics_model import Candidate, applied, reference_of
 
 SEQ_S = 12.0
+FLIP_DEG = 60.0  # the env's flip_angle
 SETTLE_STEPS = 20  # creep is measured from 2 s (the reset drop has settled) to 12 s
 SUITE = {  # name -> [(v m/s, omega rad/s, seconds)]; each command lasts >= 6.5 s, then rest
     "spin_left": [(0.0, 0.8, 6.5), (0.0, 0.0, 5.5)],
@@ -35,7 +36,7 @@ RAMP_SUITE = {  # terrain scene on a 25 deg ramp: (start yaw, {command: segments
 }
 SCENARIOS = ("goal", "obstacles", "terrain")
 TARGETS = {"end_gap_m": 0.15, "yaw_gap_pct": 5.0, "convergence_pct": 10.0, "creep_m": 0.02,
-           "flat_v_pct": 5.0, "flat_omega_pct": 15.0, "cost_ratio_vs_current": 0.7}
+           "flat_v_pct": 5.0, "flat_omega_pct": 15.0, "cost_ratio_vs_legacy": 0.7}
 
 
 def start_sets(scenarios, n_layouts, folder):
@@ -72,16 +73,33 @@ def run_set(factory, keys, suite, backend, timed=False):
     return q.reshape(*shape, *q.shape[1:]), err.reshape(shape), rate
 
 
+def until_terminal(q, ref, flip_deg=FLIP_DEG):
+    """Both trajectories cut at the last step before either tips past `flip_deg` (the env's
+    terminal: an episode never goes on after a flip, and a falling body is chaotic in any
+    engine), and whether each flipped. q, ref: (n, T + 1, nq)."""
+    flipped = [pc.tilt_deg(x) >= flip_deg for x in (q, ref)]
+    first = [np.where(f.any(-1), f.argmax(-1) - 1, f.shape[-1] - 1) for f in flipped]
+    end = np.maximum(np.minimum(*first), 0)
+    cut = [np.stack([x[i, : end[i] + 1][-1] for i in range(len(x))]) for x in (q, ref)]  # pose at the cut
+    yaw = [np.array([pc.yaw_change(x[i : i + 1, : end[i] + 1])[0] for i in range(len(x))]) for x in (q, ref)]
+    path = [np.array([pc.path_length(x[i : i + 1, : end[i] + 1])[0] for i in range(len(x))]) for x in (q, ref)]
+    return cut, yaw, path, [f.any(-1) for f in flipped]
+
+
 def compare(q, ref, suite):
-    """Per (start, command): end-point gap (m), yaw-change gap (%), path-length error (%)."""
-    names = list(suite)
-    return {
-        cmd: {"end_gap_m": pc.end_point_gap(q[:, i], ref[:, i]).round(4).tolist(),
-              "yaw_gap_pct": pc.yaw_change_gap_pct(q[:, i], ref[:, i]).round(2).tolist(),
-              "path_err_pct": pc.relative_error_pct(pc.path_length(q[:, i]), pc.path_length(ref[:, i]), 1.0)
-              .round(2).tolist()}
-        for i, cmd in enumerate(names)
-    }
+    """Per (start, command), up to the first flip of either (`until_terminal`): end-point gap
+    (m), yaw-change gap (%), path-length error (%), and whether each trajectory flipped (a flip
+    in one and not the other is a disagreement of its own)."""
+    out = {}
+    for i, cmd in enumerate(suite):
+        (end_q, end_r), (yaw_q, yaw_r), (path_q, path_r), (flip_q, flip_r) = until_terminal(q[:, i], ref[:, i])
+        yaw_gap = 100.0 * np.abs(yaw_q - yaw_r) / np.maximum(np.abs(yaw_r), pc.YAW_FLOOR_RAD)
+        out[cmd] = {"end_gap_m": np.linalg.norm(end_q[:, :2] - end_r[:, :2], axis=-1).round(4).tolist(),
+                    "yaw_gap_pct": yaw_gap.round(2).tolist(),
+                    "path_err_pct": pc.relative_error_pct(path_q, path_r, 1.0).round(2).tolist(),
+                    "flipped": [[bool(a), bool(b)] for a, b in zip(flip_q, flip_r)],
+                    "flip_disagrees": [bool(a != b) for a, b in zip(flip_q, flip_r)]}
+    return out
 
 
 def measure_motion(candidate: Candidate, scenarios, n_layouts, folder, log=print):
