@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics reproduce-fig1 reproduce-fig2 \
-        reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-all clean
+        reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-all clean
 
 venv: $(STAMP)
 $(STAMP): pyproject.toml
@@ -72,6 +72,11 @@ reproduce-budget: $(STAMP)
 # (Bedi et al. 2106.08414), a delta x sigma grid at 20 seeds (QUICK=1: a smoke test under results/quick/control).
 reproduce-control: $(STAMP)
 	$(VPY) -m experiments.control $(if $(QUICK),--quick,)
+
+# Issue 18, part 2: what a Cauchy head changes over a Gaussian one BEFORE any learning (the calibrated
+# preset's initial networks, 8 inits x 125 episodes per scenario, head and sigma; ~5 min on 2 cores).
+reproduce-mechanism: $(STAMP)
+	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

@@ -1,7 +1,8 @@
 """experiments/ is layered: common < sweeps < the packages that make outputs (paper, bench,
-brax_ppo, control) < study (which reuses the paper's labels). Every import between its modules,
-lazy ones inside functions included, goes down a layer or stays in its package, and no import
-chain comes back to where it started. Read from the source with `ast`; nothing is imported."""
+brax_ppo, control) < study and mechanism (which reuse the paper's labels and evaluation). Every
+import between its modules, lazy ones inside functions included, goes down a layer or stays in
+its package, and no import chain comes back to where it started. Read from the source with
+`ast`; nothing is imported."""
 
 import ast
 import os
@@ -9,7 +10,7 @@ import os
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "bench": 2, "brax_ppo": 2, "control": 2, "study": 3}
+LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "bench": 2, "brax_ppo": 2, "control": 2, "mechanism": 3, "study": 3}
 
 
 def modules(root=os.path.join(REPO, "experiments")):
