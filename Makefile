@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics reproduce-fig1 reproduce-fig2 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines reproduce-fig1 reproduce-fig2 \
         reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-all clean
 
 venv: $(STAMP)
@@ -44,6 +44,10 @@ bench-train: $(STAMP)
 # MJX vs C agreement, convergence, parking, paper checks and cost, current vs candidate models (issue 16).
 bench-physics: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.physics
+
+# The same numbers on either engine: Table 1's planner rows and PPO/HTRON goal curves, C vs MJX (issue 16).
+bench-engines: $(STAMP)
+	timeout 1800 $(VPY) -m experiments.bench.engines
 
 # Collects the wall times that reproduce-fig2/-fig3 (QUICK=1 too) wrote in their manifests.
 bench-reproduce: $(STAMP)

@@ -1,5 +1,6 @@
-"""experiments/ is layered: common < sweeps < the packages that make outputs (paper, bench,
-brax_ppo, control) < study (which reuses the paper's labels). Every import between its modules,
+"""experiments/ is layered: common < sweeps < the packages that make outputs (paper, brax_ppo,
+control) < bench and study (bench reruns the paper's pipeline, e.g. on either engine; study reuses
+the paper's labels; neither imports the other). Every import between its modules,
 lazy ones inside functions included, goes down a layer or stays in its package, and no import
 chain comes back to where it started. Read from the source with `ast`; nothing is imported."""
 
@@ -9,7 +10,7 @@ import os
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "bench": 2, "brax_ppo": 2, "control": 2, "study": 3}
+LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "bench": 3, "brax_ppo": 2, "control": 2, "study": 3}
 
 
 def modules(root=os.path.join(REPO, "experiments")):
