@@ -6,8 +6,7 @@
 HTRON's claim is that Cauchy exploration reaches the sparse rewards (the halfway bump and the
 goal) that Gaussian exploration does not. Before asking whether learning uses them, this
 measures whether the untrained policy even gets there. The protocol, fixed before the full run:
-- policy: the calibrated preset's INITIAL network (PyTorch nn.Linear init, `network_init=
-  "pytorch"`), built by the trainers themselves (`make_trainer(env, make_config(method, ...))`,
+- policy: the calibrated preset's INITIAL network (its `network_init`), built by the trainers themselves (`make_trainer(env, make_config(method, ...))`,
   `trainer.init(PRNGKey(seed), sigma)`: the initial network of training seed `seed`) and acted
   with the trainers' own act (`trainer.algorithm.act`), actions projected to the action bound
   by the project's rollout;

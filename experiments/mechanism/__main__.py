@@ -13,7 +13,7 @@ from experiments import mechanism as protocol
 
 # A smoke test: every scenario, 2 inits x 8 episodes of 50 steps per head and sigma.
 QUICK = dict(init_seeds=(0, 1), episodes=16, episode_length=50)
-TITLE = "INITIAL POLICY, BEFORE LEARNING ({preset} preset, PyTorch init): Cauchy (HTRON) vs Gaussian (Reinforce) heads"
+TITLE = "INITIAL POLICY, BEFORE LEARNING ({preset} preset): Cauchy (HTRON) vs Gaussian (Reinforce) heads"
 
 
 def parse_args(argv=None):

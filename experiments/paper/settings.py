@@ -31,13 +31,15 @@ ROOT = "results"
 # Presets (envs/presets.py): the env side per scenario, and here the algorithm side per method
 # (the study's tuned learning rates, results/study/tuning.md). `make reproduce-fig2` runs
 # DEFAULT_PRESET; PRESET=literal (or --preset literal) runs the paper read literally.
-# calibrated: the chosen reading's algorithm half (PyTorch's nn.Linear init) and each method's
-# learning rate from the study's tuning (lr x {1/3, 1, 3} of its default, goal scenario, seeds
-# 100-105; results/study/tuning.md). tests/test_presets.py checks both against results/study/.
-_TUNED_LR = {"htron": 1e-3, "reinforce": 3e-3, "ppo": 9e-4, "trpo": 3e-3, "ppo_cauchy": 9e-4, "trpo_cauchy": 1e-3}
+# calibrated: the chosen reading has no algorithm half ("forward + random layouts", re-selected on
+# the robot of issue 16, protocol amendment 7), so only each method's learning rate from the
+# study's tuning (lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105;
+# results/study/tuning.md). tests/test_presets.py checks it against results/study/.
+_TUNED_LR = {"htron": 0.0003333, "reinforce": 0.0003333, "ppo": 0.0009, "trpo": 0.001, "ppo_cauchy": 0.0003,
+             "trpo_cauchy": 0.0003333}
 ALGO_PRESETS = {
     "literal": {},
-    "calibrated": {m: {"network_init": "pytorch", "learning_rate": lr} for m, lr in _TUNED_LR.items()},
+    "calibrated": {m: {"learning_rate": lr} for m, lr in _TUNED_LR.items()},
 }
 PRESETS = tuple(p for p in envs.PRESETS if p in ALGO_PRESETS)  # both halves defined
 DEFAULT_PRESET = "calibrated"
