@@ -62,7 +62,7 @@ def test_group_rows_from_hand_made_measurements():
     assert row["progress_best_m_mean_ci95_inits"] == pytest.approx(12.706 * 1.5, abs=1e-3)  # t(0.975, 1) * sd / sqrt(2)
 
 
-def test_both_heads_start_from_the_same_pytorch_init_network():
+def test_both_heads_start_from_the_same_initial_network_of_the_preset():
     from experiments.mechanism import HEADS
     from experiments.mechanism.measure import initial_groups, initial_states
     from toy_envs import PointGoalEnv
@@ -71,7 +71,11 @@ def test_both_heads_start_from_the_same_pytorch_init_network():
     env.episode_length = 5
     groups = initial_groups(env, (0.25, 0.5), HEADS, "calibrated")
     assert [(g[0], g[2]) for g in groups] == [("cauchy", 0.25), ("cauchy", 0.5), ("gaussian", 0.25), ("gaussian", 0.5)]
-    assert all(g[3].config.network_init == "pytorch" for g in groups)
+    from experiments.paper.settings import ALGO_PRESETS
+    from htron_jax.train import make_config
+
+    init = make_config("htron", **ALGO_PRESETS["calibrated"]["htron"]).network_init  # the preset's init
+    assert all(g[3].config.network_init == init for g in groups)
     states = initial_states(groups, (0, 1))
     for s in states[1:]:
         jax.tree.map(np.testing.assert_array_equal, s.params, states[0].params)
