@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from envs import robot
 from envs.geometry import roll_pitch_yaw, wrap_angle
 
 HOLD_GAIN = 5.0  # 1/s: set-point per metre (and per radian) of error from the latched pose

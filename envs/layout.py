@@ -8,7 +8,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs import robot, terrain
 from envs.config import NavConfig
+from envs.geometry import quat_from_roll_pitch_yaw, quat_to_mat
 
 LAYOUT_CANDIDATES = 256  # random (start, goal) pairs tried per reset on a fixed terrain (the uneven
 # scene is level on only ~20 % of its central area, so a few hundred draws are needed)
@@ -100,9 +102,6 @@ def resting_pose(heights, half_x: float, half_y: float, start, yaw, clearance: f
     """(x, y, z, quaternion) that puts the robot down on the terrain at `start` facing `yaw`:
     pitched and rolled to the plane of the ground under its four wheels, wheels `clearance`
     above it. A level robot dropped onto a slope would start with its uphill wheels buried."""
-    from envs import robot, terrain
-    from envs.geometry import quat_from_roll_pitch_yaw, quat_to_mat
-
     c, s = jnp.cos(yaw), jnp.sin(yaw)
     wheels = jnp.array([robot.wheel_position(n) for n in robot.WHEEL_NAMES], jnp.float32)  # FL, RL, FR, RR
     gx = start[0] + c * wheels[:, 0] - s * wheels[:, 1]
