@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines reproduce-fig1 \
-        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism \
+        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-verdict \
         reproduce-all clean
 
 venv: $(STAMP)
@@ -82,6 +82,11 @@ reproduce-control: $(STAMP)
 # preset's initial networks, 8 inits x 125 episodes per scenario, head and sigma; ~5 min on 2 cores).
 reproduce-mechanism: $(STAMP)
 	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,)
+
+# Issue 18, part 3: the verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
+# the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
+reproduce-verdict: $(STAMP)
+	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

@@ -32,10 +32,15 @@ def pose_xy_yaw(qpos):
     return jnp.stack([qpos[0], qpos[1], roll_pitch_yaw(qpos[3:7])[2]])
 
 
+def moving_setpoints(v, omega):
+    """(forward, lateral, yaw) set-points of a moving command: no lateral slip wanted."""
+    return jnp.stack([v, jnp.zeros_like(v), omega])
+
+
 def setpoints(v, omega, qpos, holding, hold_pose):
     """(forward, lateral, yaw) servo set-points and the next (holding, hold_pose).
 
-    A moving command passes through (no lateral slip wanted: lateral 0). A zero command latches
+    A moving command passes through (moving_setpoints). A zero command latches
     the current pose if it was not holding yet and steers back to the latched pose."""
     still = (jnp.abs(v) < STILL) & (jnp.abs(omega) < STILL)
     pose = pose_xy_yaw(qpos)
@@ -44,7 +49,6 @@ def setpoints(v, omega, qpos, holding, hold_pose):
     c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
     error = jnp.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(anchor[2] - pose[2])])
     hold = jnp.clip(HOLD_GAIN * error, -HOLD_MAX_SPEED, HOLD_MAX_SPEED)
-    command = jnp.stack([v, jnp.zeros_like(v), omega])
-    ctrl = jnp.where(still, hold, command)
+    ctrl = jnp.where(still, hold, moving_setpoints(v, omega))
     return ctrl, {"holding": still.astype(jnp.float32), "hold_pose": jnp.where(still, anchor, pose)}
 

@@ -310,8 +310,7 @@ class HtronNavEnv(Env):
 
     def _drive_setpoints(self, action):
         """The drive servos' set-points for a moving command (no hold): what benchmarks step."""
-        v, w = self.action_to_velocity(action)
-        return jnp.stack([v, jnp.zeros_like(v), w])
+        return drive.moving_setpoints(*self.action_to_velocity(action))
 
     def _observe(self, pstate, info):
         cfg = self.config

@@ -52,3 +52,29 @@ def wilson_ci95(successes, n):
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = Z975 * np.sqrt(p * (1 - p) / n + z2 / (4 * n**2)) / (1 + z2 / n)
     return centre - half, centre + half
+
+
+def welch_diff_ci95(a, b):
+    """mean(a) - mean(b) with its 95% Welch t-interval, for two independent samples of seeds
+    (unequal variances; Welch 1947, Satterthwaite degrees of freedom), as a dict: diff, low,
+    high, se (the standard error of the difference), dof, and `resolvable` = 2.8 se, the
+    smallest true difference these sample sizes detect at 80% power and 5% two-sided
+    (z 1.96 + 0.84; protocol amendment 8). Two constant samples have se 0: the interval is the
+    point itself and dof is n_a + n_b - 2 (no spread to estimate, nothing undefined)."""
+    from scipy import stats
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.ndim != 1 or b.ndim != 1 or a.size < 2 or b.size < 2:
+        raise ValueError(f"welch_diff_ci95: need two 1-D samples of >= 2 values, got shapes {a.shape} and {b.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError(f"welch_diff_ci95: samples must be finite, got {a.tolist()} and {b.tolist()}")
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    diff = float(a.mean() - b.mean())
+    if se == 0.0:
+        dof = float(a.size + b.size - 2)
+    else:
+        dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    half = float(stats.t.ppf(0.975, dof) * se)
+    return {"diff": diff, "low": diff - half, "high": diff + half, "se": se, "dof": float(dof),
+            "resolvable": 2.8 * se}

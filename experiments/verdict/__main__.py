@@ -1,0 +1,80 @@
+"""CLI of the verdict at 20 seeds: `python -m experiments.verdict [--quick] [--jobs N]` (make reproduce-verdict).
+
+Trains every cell of protocol amendment 8 (experiments/verdict/cells.py), one joint program
+each, checkpointed under results/checkpoints (rerun the same command to resume), then writes
+per_seed.csv, differences.csv, differences.md, verdict.png and manifest.json to results/verdict/
+(results/quick/verdict/ with --quick, a smoke test, not evidence).
+"""
+
+from __future__ import annotations
+
+from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+
+import argparse
+import os
+import sys
+import time
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(prog="python -m experiments.verdict", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="2 seeds, 4-episode cells (budget 40): a smoke test")
+    p.add_argument("--jobs", type=int, default=1, help="joint programs run at once (default 1; results do not depend on it)")
+    p.add_argument("--out", default=None, help="output folder (default results/verdict or results/quick/verdict)")
+    args = p.parse_args(argv)
+    if args.jobs < 1:
+        p.error(f"--jobs must be >= 1, got {args.jobs}")
+    return args
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+    from experiments.paper.settings import checkpoint_dir
+    from experiments.sweeps.joint import joint_task
+    from experiments.sweeps.thread_pool import run_in_threads
+    from experiments.verdict import cells as c
+    from experiments.verdict import readout
+
+    t0 = time.time()
+    try:
+        cells = c.make_cells(args.quick)
+    except (ValueError, OSError) as e:
+        sys.exit(f"python -m experiments.verdict: {e}")
+    folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "verdict")
+    size = c.QUICK if args.quick else c.FULL
+    tasks = [joint_task(cell.name, cell.specs, checkpoint_dir(), len(size["seeds"]) * len(cell.specs)) for cell in cells]
+    results = dict(zip([cell.name for cell in cells], run_in_threads(tasks, args.jobs)))
+
+    check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
+    rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
+    diffs = readout.differences(rows)
+    for d in diffs:
+        d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
+    os.makedirs(folder, exist_ok=True)
+    atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
+    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
+    atomic_write_text(os.path.join(folder, "differences.md"), readout.markdown(diffs))
+    readout.plot(diffs, os.path.join(folder, "verdict.png"))
+    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+        config={"protocol": "results/study/protocol.md (amendment 8)", "quick": args.quick, "jobs": args.jobs,
+                "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
+                "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
+                                      "run_keys": {s.method: s.key() for s in cell.specs},
+                                      "env_overrides": dict(cell.specs[0].env_overrides),
+                                      "algo_overrides": {s.method: dict(s.algo_overrides) for s in cell.specs}}
+                          for cell in cells}},
+        seeds=size["seeds"], wall_time_s=time.time() - t0, prefix_check=check,
+        train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in results.items()},
+        resumed_updates={name: r[0].resumed_from for name, r in results.items()},
+        outputs=["per_seed.csv", "differences.csv", "differences.md", "verdict.png"]))
+    print(readout.markdown(diffs))
+    if not check["identical"]:
+        print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "
+              "the budget cell's 1x/3x reads are flagged FAILED in differences.csv", file=sys.stderr)
+    print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

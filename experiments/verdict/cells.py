@@ -1,0 +1,101 @@
+"""The cells of protocol amendment 8, each one joint training program (experiments/sweeps/joint.py).
+
+| cell                   | methods                               | episodes            |
+| fig2/<scenario>        | all six                               | 120                 |
+| reading/<label>        | all six, goal                         | 120                 |
+| budget                 | HTRON, Reinforce, PPO, PPO (Cauchy)   | 1200, read at 120, 360, 1200 |
+
+The two readings are the first two, in protocol order, that passed R4 in the current study run
+other than the chosen one (results/study/selection.json): a rule, so no one picks them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+
+from experiments.paper.settings import ALGO_PRESETS, METHODS, run_spec
+
+SEEDS = tuple(range(20))  # 0-5 are Fig. 2's reported seeds, 6-19 new (amendment 8)
+SIGMA = 0.25
+BUDGET_METHODS = ("htron", "reinforce", "ppo", "ppo_cauchy")
+BUDGET_MULTIPLES = (1, 3, 10)  # read from the 10x runs at these multiples of the paper's budget
+PRESET = "calibrated"
+FULL = dict(seeds=SEEDS, updates=120, chunk=10, last=20)
+QUICK = dict(seeds=(0, 1), updates=4, chunk=2, last=2)  # a smoke test: reads at 4, 12 and 40 episodes
+SELECTION = os.path.join("results", "study", "selection.json")
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """One joint program: its specs (one per method) and where its episodes are read: `reads`
+    is ((label, last episode), ...); each read averages the LAST episodes before it."""
+
+    name: str
+    reading: str
+    scenario: str
+    specs: tuple
+    reads: tuple
+
+
+def other_readings(selection: dict, protocol_order, n: int = 2) -> list:
+    """The first `n` readings, in protocol order, that passed R4, other than the chosen one."""
+    r4, chosen = selection["r4"], selection["reading"]
+    missing = [label for label in protocol_order if label not in r4]
+    if missing:
+        raise ValueError(f"other_readings: selection has no R4 result for {missing}; re-run `make study`")
+    passed = [label for label in protocol_order if r4[label]["pass"] and label != chosen]
+    if len(passed) < n:
+        raise ValueError(f"other_readings: only {passed} passed R4 besides {chosen!r}; amendment 8 needs {n}")
+    return passed[:n]
+
+
+def reading_env(env_args) -> tuple:
+    """A study reading's --env assignments (one value each) as a spec's env_overrides, on the C engine."""
+    from envs.config import NavConfig
+    from experiments.sweeps import grid as g
+
+    fields = {k: v for k, v in g.field_types(NavConfig).items() if k != "scenario"}
+    parsed = g.parse_assignments(env_args, fields, "--env")
+    many = [k for k, values in parsed if len(values) != 1]
+    if many:
+        raise ValueError(f"reading_env: a reading fixes one value per field, got several for {many}")
+    return (("backend", "c"),) + tuple(sorted((k, values[0]) for k, values in parsed))
+
+
+def _spec(method, scenario, size, budget=1, env_overrides=None):
+    spec = run_spec(method, scenario, SIGMA, False, PRESET, budget)
+    spec = dataclasses.replace(spec, seeds=size["seeds"], num_updates=budget * size["updates"],
+                               chunk_updates=budget * size["chunk"])
+    if env_overrides is not None:  # another reading: its env on the literal one, the tuned learning rates kept
+        spec = dataclasses.replace(spec, env_overrides=env_overrides)
+    return spec
+
+
+def make_cells(quick: bool, selection: dict = None) -> list:
+    """Every cell of amendment 8 (`selection`: results/study/selection.json's contents)."""
+    from experiments.study.protocol import READINGS
+
+    size = QUICK if quick else FULL
+    if selection is None:
+        with open(SELECTION) as f:
+            selection = json.load(f)
+    one = (("1x", size["updates"]),)
+    cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in METHODS), one)
+             for sc in ("goal", "obstacles", "terrain")]
+    env_args = {label: env for label, env, _, _ in READINGS}
+    for label in other_readings(selection, [r[0] for r in READINGS]):
+        env = reading_env(env_args[label])
+        cells.append(Cell(f"reading/{label}", label, "goal",
+                          tuple(_spec(m, "goal", size, env_overrides=env) for m in METHODS), one))
+    top = BUDGET_MULTIPLES[-1]
+    cells.append(Cell("budget", selection["reading"], "goal",
+                      tuple(_spec(m, "goal", size, budget=top) for m in BUDGET_METHODS),
+                      tuple((f"{k}x", k * size["updates"]) for k in BUDGET_MULTIPLES)))
+    for cell in cells:  # every method keeps its tuned learning rate (amendment 8)
+        for spec in cell.specs:
+            want = ALGO_PRESETS[PRESET].get(spec.method, {})
+            if dict(spec.algo_overrides) != want:
+                raise AssertionError(f"{cell.name}/{spec.method}: algo_overrides {spec.algo_overrides} != {want}")
+    return cells

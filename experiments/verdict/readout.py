@@ -1,0 +1,144 @@
+"""Amendment 8's read-outs, from per-episode training metrics to the verdict's differences.
+
+Per seed: the mean return and the goal-reaching fraction (`success`) of the LAST episodes
+before each read. Per (cell, read): (a) HTRON minus the best Gaussian baseline (of Reinforce,
+PPO and TRPO, the one with the highest mean return in that cell and read; its goal fraction is
+compared too) and (b) HTRON minus Reinforce, each the difference of seed means with a 95 %
+Welch interval and the smallest difference the seeds resolve (2.8 standard errors).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from experiments.common.stats import welch_diff_ci95
+
+LAST = 20
+GAUSSIAN = ("reinforce", "ppo", "trpo")
+METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
+
+
+def per_seed_rows(cell, results, last: int = LAST) -> list:
+    """One row per (read, method, seed) of a cell's SweepResults (`results`, in spec order),
+    each the mean of the `last` episodes before the read (LAST; fewer only in a smoke test)."""
+    rows = []
+    for r in results:
+        n = len(r.spec.seeds)
+        ret = np.asarray(r.metrics["return"])[:, 0].reshape(n, -1)
+        goal = np.asarray(r.metrics["success"])[:, 0].reshape(n, -1)
+        for label, end in cell.reads:
+            if end > ret.shape[1] or end < last:
+                raise ValueError(f"{cell.name}: read {label} at episode {end} needs {last}..{ret.shape[1]} episodes")
+            for i, seed in enumerate(r.spec.seeds):
+                rows.append(dict(cell=cell.name, reading=cell.reading, scenario=cell.scenario, read=label,
+                                 episodes=end, method=r.spec.method, seed=seed,
+                                 final_return=float(ret[i, end - last:end].mean()),
+                                 goal_fraction=float(goal[i, end - last:end].mean())))
+    return rows
+
+
+def _by_method(rows):
+    out = {}
+    for row in rows:
+        out.setdefault(row["method"], []).append(row)
+    return {m: sorted(v, key=lambda r: r["seed"]) for m, v in out.items()}
+
+
+def best_gaussian(rows) -> str:
+    """The Gaussian baseline with the highest mean final return among `rows` (one cell and read)."""
+    by = _by_method(rows)
+    present = [m for m in GAUSSIAN if m in by]
+    if not present:
+        raise ValueError(f"best_gaussian: no Gaussian baseline among {sorted(by)}")
+    return max(present, key=lambda m: np.mean([r["final_return"] for r in by[m]]))
+
+
+def differences(rows) -> list:
+    """One row per (cell, read, comparison, metric): HTRON minus the other method, Welch 95 %."""
+    groups = {}
+    for row in rows:
+        groups.setdefault((row["cell"], row["read"]), []).append(row)
+    out = []
+    for (cell, read), group in groups.items():
+        by = _by_method(group)
+        if "htron" not in by:
+            raise ValueError(f"differences: cell {cell} read {read} has no HTRON rows")
+        best = best_gaussian(group)
+        for comparison, other in (("htron - best gaussian", best), ("htron - reinforce", "reinforce")):
+            for key, name in METRICS:
+                a = [r[key] for r in by["htron"]]
+                b = [r[key] for r in by[other]]
+                w = welch_diff_ci95(a, b)
+                out.append(dict(cell=cell, reading=group[0]["reading"], read=read, comparison=comparison,
+                                baseline=other, metric=name, htron_mean=float(np.mean(a)),
+                                baseline_mean=float(np.mean(b)), n_htron=len(a), n_baseline=len(b), **w,
+                                excludes_zero=bool(w["low"] > 0 or w["high"] < 0)))
+    return out
+
+
+def prefix_check(budget_results, short_results, episodes: int) -> dict:
+    """Amendment 8's check that the first `episodes` of a long run are the short run: per method
+    in both, the largest |return difference| over seeds and those episodes (0.0 = identical)."""
+    short = {r.spec.method: r for r in short_results}
+    out = {}
+    for r in budget_results:
+        if r.spec.method not in short:
+            continue
+        s = short[r.spec.method]
+        if tuple(s.spec.seeds) != tuple(r.spec.seeds):
+            raise ValueError(f"prefix_check: {r.spec.method} seeds differ ({s.spec.seeds} vs {r.spec.seeds})")
+        n = len(r.spec.seeds)
+        a = np.asarray(r.metrics["return"])[:, 0].reshape(n, -1)[:, :episodes]
+        b = np.asarray(s.metrics["return"])[:, 0].reshape(n, -1)[:, :episodes]
+        out[r.spec.method] = float(np.max(np.abs(a - b)))
+    return {"episodes": episodes, "max_abs_return_difference": out,
+            "identical": bool(out) and all(v == 0.0 for v in out.values())}
+
+
+def markdown(diffs) -> str:
+    """The differences as a table for the README (return and goal rate side by side)."""
+    lines = ["| cell | read | comparison | return: HTRON - other [95 % CI] (resolves) | "
+             "goal rate: HTRON - other [95 % CI] (resolves) |", "|---|---|---|---|---|"]
+    rows = {}
+    for d in diffs:
+        rows.setdefault((d["cell"], d["read"], d["comparison"], d["baseline"]), {})[d["metric"]] = d
+    for (cell, read, comparison, baseline), m in rows.items():
+        def fmt(d, scale, digits):
+            return (f"{scale * d['diff']:+.{digits}f} [{scale * d['low']:+.{digits}f}, {scale * d['high']:+.{digits}f}]"
+                    f" ({scale * d['resolvable']:.{digits}f})")
+        lines.append(f"| {cell} | {read} | {comparison.replace('gaussian', f'Gaussian ({baseline})')} | "
+                     f"{fmt(m['return'], 1, 1)} | {fmt(m['goal rate'], 100, 1)} pp |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(diffs, path):
+    """A forest plot: each comparison's difference and 95 % interval, return and goal rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.common.provenance import atomic_savefig
+
+    labels = list(dict.fromkeys((d["cell"], d["read"], d["comparison"], d["baseline"]) for d in diffs))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 0.38 * len(labels) + 1.6), sharey=True)
+    for ax, (_, metric), scale in zip(axes, METRICS, (1, 100)):
+        for y, key in enumerate(labels):
+            d = next(x for x in diffs if (x["cell"], x["read"], x["comparison"], x["baseline"]) == key
+                     and x["metric"] == metric)
+            color = "tab:red" if d["comparison"] == "htron - reinforce" else "tab:blue"
+            ax.errorbar(scale * d["diff"], y, xerr=[[scale * (d["diff"] - d["low"])], [scale * (d["high"] - d["diff"])]],
+                        fmt="o", color=color, capsize=3)
+        ax.axvline(0, color="black", lw=0.8)
+        ax.set_xlabel(f"HTRON minus other, {metric}" + (" (percentage points)" if scale == 100 else ""))
+        ax.grid(alpha=0.3)
+    axes[0].set_yticks(range(len(labels)))
+    axes[0].set_yticklabels([f"{c} {r}: HTRON - {'best Gaussian, ' if k.endswith('gaussian') else ''}{b}"
+                             for c, r, k, b in labels], fontsize=8)
+    axes[0].invert_yaxis()
+    n = max(d["n_htron"] for d in diffs)
+    fig.suptitle(f"The verdict at {n} seeds (protocol amendment 8): HTRON minus the best Gaussian baseline (blue) "
+                 "and minus Reinforce (red), differences of seed means, 95 % Welch intervals", fontsize=10)
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=120)
+    plt.close(fig)

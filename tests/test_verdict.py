@@ -1,0 +1,139 @@
+"""The verdict's read-outs (issue 18 part 3, protocol amendment 8) on hand-made inputs: Welch
+intervals against scipy, the best-Gaussian rule, the differences, the prefix check and the cells."""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from experiments.common.stats import welch_diff_ci95
+from experiments.verdict import cells as c
+from experiments.verdict import readout
+
+
+def test_welch_interval_matches_scipy_and_resolution_is_2_8_standard_errors():
+    a, b = [3.0, 5.0, 4.0, 8.0, 6.0], [1.0, 2.0, 2.5, 1.5]
+    w = welch_diff_ci95(a, b)
+    ref = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    se = math.sqrt(np.var(a, ddof=1) / 5 + np.var(b, ddof=1) / 4)  # by hand
+    assert w["diff"] == pytest.approx(5.2 - 1.75)
+    assert (w["low"], w["high"]) == pytest.approx((ref.low, ref.high))
+    assert w["se"] == pytest.approx(se) and w["resolvable"] == pytest.approx(2.8 * se)
+    va, vb = np.var(a, ddof=1) / 5, np.var(b, ddof=1) / 4
+    assert w["dof"] == pytest.approx((va + vb) ** 2 / (va**2 / 4 + vb**2 / 3))
+
+
+def test_welch_of_two_constant_samples_is_the_point_itself():
+    w = welch_diff_ci95([0.0] * 20, [0.0] * 20)
+    assert (w["diff"], w["low"], w["high"], w["se"], w["resolvable"]) == (0.0, 0.0, 0.0, 0.0, 0.0)
+    assert w["dof"] == 38.0
+
+
+@pytest.mark.parametrize("a, b, message", [([1.0], [1.0, 2.0], "shapes \\(1,\\)"), ([1.0, np.nan], [1.0, 2.0], "nan"),
+                                           ([[1.0, 2.0]], [1.0, 2.0], "shapes \\(1, 2\\)")])
+def test_welch_rejects_bad_samples_naming_them(a, b, message):
+    with pytest.raises(ValueError, match=message):
+        welch_diff_ci95(a, b)
+
+
+SELECTION = {"reading": "chosen", "r4": {"literal": {"pass": False}, "a": {"pass": True}, "chosen": {"pass": True},
+                                        "b": {"pass": False}, "c": {"pass": True}, "d": {"pass": True}}}
+
+
+def test_other_readings_are_the_first_two_r4_passes_in_protocol_order_but_the_chosen():
+    assert c.other_readings(SELECTION, ["literal", "a", "chosen", "b", "c", "d"]) == ["a", "c"]
+    with pytest.raises(ValueError, match="only"):
+        c.other_readings(SELECTION, ["literal", "chosen", "b", "c"])
+    with pytest.raises(ValueError, match="no R4 result for \\['e'\\]"):
+        c.other_readings(SELECTION, ["literal", "e"])
+
+
+def test_reading_env_parses_assignments_to_typed_overrides_on_the_c_engine():
+    assert c.reading_env(["sigma_goal_units=m", "sigma_goal=0.1"]) == (
+        ("backend", "c"), ("sigma_goal", 0.1), ("sigma_goal_units", "m"))
+    with pytest.raises(ValueError, match="several"):
+        c.reading_env(["sigma_goal=0.1,0.2"])
+
+
+def test_the_cells_follow_amendment_8_on_the_committed_selection():
+    with open(c.SELECTION) as f:
+        selection = json.load(f)
+    cells = {cell.name: cell for cell in c.make_cells(False, selection)}
+    from experiments.study.protocol import READINGS
+
+    others = c.other_readings(selection, [r[0] for r in READINGS])
+    assert list(cells) == ["fig2/goal", "fig2/obstacles", "fig2/terrain", *(f"reading/{r}" for r in others), "budget"]
+    for cell in cells.values():
+        assert {s.seeds for s in cell.specs} == {tuple(range(20))} and {s.sigmas for s in cell.specs} == {(0.25,)}
+    assert [s.method for s in cells["budget"].specs] == list(c.BUDGET_METHODS)
+    assert {s.num_updates for s in cells["budget"].specs} == {1200}
+    assert cells["budget"].reads == (("1x", 120), ("3x", 360), ("10x", 1200))
+    assert {s.num_updates for s in cells["fig2/obstacles"].specs} == {120}
+    # the chosen reading's env is the calibrated preset's; another reading's is its own, on the literal env
+    assert dict(cells["fig2/goal"].specs[0].env_overrides)["randomize_start_goal"] is True
+    assert "randomize_start_goal" not in dict(cells[f"reading/{others[0]}"].specs[0].env_overrides)
+
+
+def fake(method, returns, success=None):
+    """A SweepResult stand-in: metrics [seeds, sigmas=1, episodes]."""
+    r = np.asarray(returns, float)
+    s = np.zeros_like(r) if success is None else np.asarray(success, float)
+    return SimpleNamespace(spec=SimpleNamespace(method=method, seeds=tuple(range(r.shape[0]))),
+                           metrics={"return": r[:, None, :], "success": s[:, None, :]})
+
+
+def test_per_seed_rows_average_the_last_20_episodes_before_each_read():
+    cell = c.Cell("budget", "chosen", "goal", (), (("1x", 20), ("2x", 40)))
+    ret = np.stack([np.r_[np.zeros(20), np.ones(20)], np.r_[np.ones(20) * 2, np.arange(20.0)]])
+    suc = np.stack([np.r_[np.zeros(30), np.ones(10)], np.zeros(40)])
+    rows = readout.per_seed_rows(cell, [fake("htron", ret, suc)])
+    got = {(r["read"], r["seed"]): (r["final_return"], r["goal_fraction"]) for r in rows}
+    assert got == {("1x", 0): (0.0, 0.0), ("1x", 1): (2.0, 0.0), ("2x", 0): (1.0, 0.5), ("2x", 1): (9.5, 0.0)}
+    with pytest.raises(ValueError, match="needs 20..40"):
+        readout.per_seed_rows(c.Cell("x", "r", "goal", (), (("9x", 60),)), [fake("htron", ret)])
+
+
+def test_differences_pick_the_best_gaussian_by_mean_return_and_compare_reinforce_too():
+    cell = c.Cell("fig2/goal", "chosen", "goal", (), (("1x", 20),))
+    seeds = 3
+    results = []
+    for method, v, g in (("htron", [1.0, 2.0, 3.0], 0.1), ("reinforce", [0.0, 1.0, 2.0], 0.0),
+                         ("ppo", [10.0, 11.0, 15.0], 0.5), ("trpo", [5.0, 5.0, 5.0], 0.2),
+                         ("ppo_cauchy", [99.0] * 3, 1.0)):  # a Cauchy baseline is never "the best Gaussian"
+        r = fake(method, np.repeat(np.asarray(v)[:, None], 20, 1), np.full((seeds, 20), g))
+        results.append(r)
+    rows = readout.per_seed_rows(cell, results)
+    assert readout.best_gaussian(rows) == "ppo"
+    diffs = {(d["comparison"], d["metric"]): d for d in readout.differences(rows)}
+    assert diffs[("htron - best gaussian", "return")]["baseline"] == "ppo"
+    assert diffs[("htron - best gaussian", "return")]["diff"] == pytest.approx(2.0 - 12.0)
+    assert diffs[("htron - best gaussian", "goal rate")]["diff"] == pytest.approx(0.1 - 0.5)
+    r = diffs[("htron - reinforce", "return")]
+    ref = stats.ttest_ind([1, 2, 3], [0, 1, 2], equal_var=False).confidence_interval(0.95)
+    assert r["diff"] == pytest.approx(1.0) and (r["low"], r["high"]) == pytest.approx((ref.low, ref.high))
+    assert not r["excludes_zero"] and diffs[("htron - best gaussian", "return")]["excludes_zero"]
+    md = readout.markdown(readout.differences(rows))
+    assert "Gaussian (ppo)" in md and "| +10.0 [+10.0, +10.0] (0.0) pp |" in md  # goal rate vs Reinforce
+
+
+def test_prefix_check_finds_identical_prefixes_and_reports_a_difference():
+    long = [fake("htron", np.arange(8.0).reshape(2, 4)), fake("ppo", np.ones((2, 4)))]
+    short = [fake("htron", np.arange(8.0).reshape(2, 4)[:, :2]), fake("ppo", np.ones((2, 2)) + 0.5),
+             fake("trpo", np.ones((2, 2)))]
+    check = readout.prefix_check(long, short, 2)
+    assert check["max_abs_return_difference"] == {"htron": 0.0, "ppo": 0.5} and not check["identical"]
+    assert readout.prefix_check(long[:1], short, 2)["identical"]
+
+
+def test_cli_help_and_bad_jobs():
+    from experiments.verdict.__main__ import parse_args
+
+    with pytest.raises(SystemExit) as e:
+        parse_args(["--jobs", "0"])
+    assert e.value.code == 2
+    assert parse_args(["--quick"]).quick
