@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from experiments.common.stats import mean_ci95, smooth, wilson_ci95
-from experiments.paper.table1 import eval_key, per_seed, table_markdown, table_row
+from experiments.paper.table1 import END_STATES, end_states_markdown, eval_key, per_seed, table_markdown, table_row
 
 T975_DOF1 = 12.706204736  # Student t 97.5% quantiles, from a t table
 T975_DOF3 = 3.182446305
@@ -82,6 +82,8 @@ EPISODES = dict(  # 2 seeds x 2 episodes: seed 0 (success, collision), seed 1 (s
     path_length_m=np.array([[10.0, 2.0], [6.0, 4.0]]),
     collisions=np.array([[0.0, 2.0], [0.0, 0.0]]),
     flips=np.array([[0.0, 0.0], [0.0, 1.0]]),
+    reached_goal=np.array([[1.0, 0.0], [1.0, 0.0]]),
+    end_distance_frac=np.array([[0.02, 0.5], [0.0, 1.3]]),
 )
 
 
@@ -100,6 +102,19 @@ def test_table_row_rates_with_wilson_and_seed_means_with_t_intervals():
     assert row["elevation_cost_per_m"] == pytest.approx(0.475)
     assert row["elevation_cost_per_m_ci95"] == pytest.approx(T975_DOF1 * 0.45 / 2, abs=1e-4)
     assert row["elevation_cost_success_m"] == 2.0
+
+
+def test_end_states_classify_each_episode_once_by_goal_then_distance_fraction():
+    m = dict(reached_goal=np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]]),
+             end_distance_frac=np.array([[0.9, 0.1, 0.25, 0.75, 0.76, 2.0]]))
+    row = table_row("goal", "ppo", dict({k: np.zeros((1, 6)) for k in EPISODES}, **m))
+    got = {k: row[f"end_{k}_pct"] for k in END_STATES}
+    assert got == {"goal": round(100 / 6, 2), "past_halfway": round(100 / 6, 2), "near_halfway": round(200 / 6, 2),
+                   "short_of_halfway": round(200 / 6, 2)}
+    low, high = wilson_ci95(2, 6)
+    assert (row["end_near_halfway_ci95_low_pct"], row["end_near_halfway_ci95_high_pct"]) == (round(100 * low, 2),
+                                                                                          round(100 * high, 2))
+    assert "| goal | PPO | 16.7 [" in end_states_markdown([row])
 
 
 def test_table_row_of_one_seed_has_nan_intervals_and_the_markdown_says_so():
@@ -138,3 +153,27 @@ def test_every_row_is_evaluated_on_the_eval_keys_of_its_seeds():
     got = per_seed(lambda params, rng: {"key": rng, "p": params}, (4, 5), jnp.array([7.0, 8.0]))
     np.testing.assert_array_equal(got["key"][1], eval_key(5))
     np.testing.assert_array_equal(got["p"], [7.0, 8.0])
+
+
+def test_evaluation_metrics_end_distance_is_d_end_over_d0_in_closed_form():
+    """A robot given the zero command (it holds its pose) ends where it started: d_end / d0 = 1,
+    having travelled nothing. Driving straight from the literal start, which faces sideways to
+    the goal, ends farther away, by at most the path (triangle inequality)."""
+    import jax
+    import jax.numpy as jnp
+
+    import envs
+    from experiments.paper.table1 import evaluation_metrics
+    from htron_jax.rollout import from_action_fn
+
+    env = envs.make("htron_goal", backend="c", episode_length=30)
+    def constant(v):
+        action = env.velocity_to_action(jnp.float32(v), jnp.float32(0.0))
+        return from_action_fn(lambda obs: jnp.broadcast_to(action, (obs.shape[0], 2)))
+
+    m = evaluation_metrics(env, constant(0.0), jax.random.PRNGKey(0), 2, 30, 1.0)
+    np.testing.assert_allclose(np.asarray(m["end_distance_frac"]), 1.0, atol=1e-3)
+    assert np.asarray(m["path_length_m"]).max() < 1e-2
+    m = evaluation_metrics(env, constant(1.0), jax.random.PRNGKey(0), 2, 30, 1.0)
+    frac, path, d0 = np.asarray(m["end_distance_frac"]), np.asarray(m["path_length_m"]), float(np.hypot(18.0, 9.0))
+    assert np.all(path > 2.0) and np.all(frac > 1.005) and np.all((frac - 1.0) * d0 <= path)

@@ -31,7 +31,8 @@ def eval_key(seed):
 
 def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound):
     """Episode metrics [num_episodes] of `act` on the resets of `rng` (as rollout.collect_episodes),
-    plus `path_length_m`: the xy distance the robot travelled."""
+    plus `path_length_m`: the xy distance the robot travelled, and `end_distance_frac`: where the
+    episode ended, as its distance to the goal over the start's (d_end / d0)."""
     from htron_jax.rollout import episode_metrics, reset_episodes, run_episodes, xy_of
 
     reset_rng, step_rng = jax.random.split(rng)  # the split collect_episodes makes: the same episodes
@@ -40,6 +41,7 @@ def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound
     xy = jnp.concatenate([xy_of(states)[None], transitions.record])  # frozen after the end: no more distance
     metrics = episode_metrics(transitions)
     metrics["path_length_m"] = jnp.linalg.norm(jnp.diff(xy, axis=0), axis=-1).sum(0)
+    metrics["end_distance_frac"] = jnp.linalg.norm(xy[-1] - states.info["goal"], axis=-1) / states.info["d0"]
     return metrics
 
 
@@ -113,6 +115,21 @@ def masked_seed_means(x, mask):
     return np.where(count > 0, np.where(mask, x, 0.0).sum(1) / np.maximum(count, 1), np.nan)
 
 
+# Where episodes end (issue 18, "characterise the trap"): at the goal, or else by the end point's
+# distance to the goal over the start's, d_end / d0: past the halfway bump (< 1/4), near it
+# (1/4 to 3/4: the paper's "converges to the halfway point"), or short of it (> 3/4).
+END_STATES = ("goal", "past_halfway", "near_halfway", "short_of_halfway")
+
+
+def end_state_cells(m):
+    """{end_<state>_pct, ...} with Wilson intervals: the four END_STATES, summing to 100 %."""
+    goal = np.asarray(m["reached_goal"]) > 0
+    frac = np.asarray(m["end_distance_frac"], float)
+    states = {"goal": goal, "past_halfway": ~goal & (frac < 0.25),
+              "near_halfway": ~goal & (frac >= 0.25) & (frac <= 0.75), "short_of_halfway": ~goal & (frac > 0.75)}
+    return {k: v for name in END_STATES for k, v in rate_cells(f"end_{name}", states[name]).items()}
+
+
 def table_row(scenario, method, m, **extra):
     """One row from per-episode metrics `m` [seeds, episodes] (see the module docstring)."""
     succ = np.asarray(m["success"]) > 0.5
@@ -131,6 +148,7 @@ def table_row(scenario, method, m, **extra):
         **seed_mean_cells("elevation_cost_success_m", masked_seed_means(elevation, succ), 3),
         **rate_cells("collision_rate", np.asarray(m["collisions"]) > 0),
         **rate_cells("flip_rate", np.asarray(m["flips"]) > 0),
+        **end_state_cells(m),
         **extra)
 
 
@@ -160,6 +178,16 @@ def table_markdown(rows):
     return "\n".join(lines) + "\n"
 
 
+def end_states_markdown(rows):
+    """Where the evaluation episodes of each row ended (END_STATES), % [95 % Wilson interval]."""
+    lines = ["| Scenario | Algorithm | at goal | past halfway (d < d0/4) | near halfway (d0/4..3d0/4) | "
+             "short of it (d > 3d0/4) |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['scenario']} | {LABELS[r['method']]} | " + " | ".join(_rate(r, f"end_{k}") for k in END_STATES)
+                     + " |")
+    return "\n".join(lines) + "\n"
+
+
 def table1(quick, jobs=None, preset="literal"):
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
@@ -183,6 +211,7 @@ def table1(quick, jobs=None, preset="literal"):
     folder = out_dir("table1", quick, preset)
     atomic_write_csv(os.path.join(folder, "table1.csv"), rows)
     atomic_write_text(os.path.join(folder, "table1.md"), table_markdown(rows))
+    atomic_write_text(os.path.join(folder, "end_states.md"), end_states_markdown(rows))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"target": "table1", "quick": quick, "preset": preset, "policies_from": "fig2 sweeps (sigma 0.25)",
                 "episodes_per_seed": s["eval_episodes_per_seed"],
@@ -199,7 +228,11 @@ def table1(quick, jobs=None, preset="literal"):
                                   "elevation_cost_success_m over successful episodes; each a mean and 95% t "
                                   "half-width over seeds",
                 "columns": "success_rate_pct etc. with actions sampled from the policy (as in training); "
-                           "success_rate_mean_action_pct with the deterministic mean action"},
-        seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "table1.md"]))
+                           "success_rate_mean_action_pct with the deterministic mean action",
+                "end_states": "where each episode ended (table1.END_STATES): at the goal (reached_goal), else by "
+                              "d_end / d0 < 1/4 past the halfway bump, 1/4..3/4 near it, > 3/4 short of it; "
+                              "end_<state>_pct with Wilson intervals"},
+        seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "table1.md", "end_states.md"]))
     print(table_markdown(rows))
+    print(end_states_markdown(rows))
     return rows
