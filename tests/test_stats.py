@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from experiments.common.stats import mean_ci95, smooth, wilson_ci95
-from experiments.paper.table1 import END_STATES, end_states_markdown, eval_key, per_seed, table_markdown, table_row
+from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
+from experiments.paper.table1 import end_states_markdown, eval_key, per_seed, table_markdown, table_row
 
 T975_DOF1 = 12.706204736  # Student t 97.5% quantiles, from a t table
 T975_DOF3 = 3.182446305
@@ -115,6 +116,11 @@ def test_end_states_classify_each_episode_once_by_goal_then_distance_fraction():
     assert (row["end_near_halfway_ci95_low_pct"], row["end_near_halfway_ci95_high_pct"]) == (round(100 * low, 2),
                                                                                           round(100 * high, 2))
     assert "| goal | PPO | 16.7 [" in end_states_markdown([row])
+    assert end_distance_frac([5.0, -2.0], [20.0, 4.0]).tolist() == [0.75, 1.5]
+    with pytest.raises(ValueError, match="shape"):
+        end_states(np.zeros(3), np.zeros(2))
+    with pytest.raises(ValueError, match="nan"):
+        end_states(np.zeros(2), np.array([0.5, np.nan]))
 
 
 def test_table_row_of_one_seed_has_nan_intervals_and_the_markdown_says_so():

@@ -167,9 +167,17 @@ def main(argv=None):
     policy = make_policy(params, deterministic=True)
     action_fn = lambda obs: policy(obs, jax.random.PRNGKey(0))[0]  # noqa: E731
     n_eval = args.eval_episodes
-    final = jax.jit(lambda rng: evaluate_action_fn(env, action_fn, rng, n_eval, episode_length))(
-        jax.random.PRNGKey(10_000 + args.seed))
+    eval_rng = jax.random.PRNGKey(10_000 + args.seed)
+    final = jax.jit(lambda rng: evaluate_action_fn(env, action_fn, rng, n_eval, episode_length))(eval_rng)
     final = {k: np.asarray(v) for k, v in final.items()}
+    # where each episode ended (issue 18's trap): d0 of the episodes evaluate_action_fn ran, from the
+    # reset key collect_episodes splits off (htron_jax.rollout: the same rng, the same layouts)
+    from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
+    from htron_jax.rollout import reset_episodes
+
+    d0 = np.asarray(reset_episodes(env, jax.random.split(eval_rng)[0], n_eval).info["d0"])
+    final["end_distance_frac"] = end_distance_frac(final["goal_progress"], d0)
+    ended = {k: float(v.mean()) for k, v in end_states(final["reached_goal"], final["end_distance_frac"]).items()}
     eval_rows = [{"episode": i, **{k: float(final[k][i]) for k in sorted(final)}} for i in range(n_eval)]
     atomic_write_text(os.path.join(out, "progress.csv"), rows_csv(progress))
     atomic_write_text(os.path.join(out, "final_eval.csv"), rows_csv(eval_rows))
@@ -184,8 +192,12 @@ def main(argv=None):
                 "env_config": dataclasses.asdict(env.config), "brax_ppo": settings,
                 "final_eval": "htron_jax.train.evaluate_action_fn, deterministic, PRNGKey(10000 + seed)"},
         seeds=[args.seed], wall_time_s=time.time() - t0, train_wall_time_s=round(train_s, 1),
-        final_eval_mean=summary, outputs=["progress.csv", "final_eval.csv", "curves.png"]))
+        final_eval_mean=summary, final_eval_end_states={k: ended[k] for k in END_STATES},
+        end_states="experiments/common/outcomes.py: at the goal, else d_end / d0 < 1/4 past the halfway bump, "
+                   "1/4..3/4 near it, > 3/4 short of it (fractions of the final evaluation episodes)",
+        outputs=["progress.csv", "final_eval.csv", "curves.png"]))
     print(f"final (our evaluator, {n_eval} episodes): " + ", ".join(f"{k} {v:.3g}" for k, v in summary.items()))
+    print("ended: " + ", ".join(f"{k} {ended[k]:.2f}" for k in END_STATES))
     print(f"wrote {out}/ in {time.time() - t0:.0f} s")
 
 

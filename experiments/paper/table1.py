@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.common.outcomes import END_STATES, end_states
 from experiments.common.stats import mean_ci95, wilson_ci95
 from experiments.paper.settings import LABELS, METHODS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings, trainer_for
 from experiments.paper.train_all import train_all
@@ -41,7 +42,7 @@ def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound
     xy = jnp.concatenate([xy_of(states)[None], transitions.record])  # frozen after the end: no more distance
     metrics = episode_metrics(transitions)
     metrics["path_length_m"] = jnp.linalg.norm(jnp.diff(xy, axis=0), axis=-1).sum(0)
-    metrics["end_distance_frac"] = jnp.linalg.norm(xy[-1] - states.info["goal"], axis=-1) / states.info["d0"]
+    metrics["end_distance_frac"] = 1.0 - metrics["goal_progress"] / states.info["d0"]  # outcomes.end_distance_frac
     return metrics
 
 
@@ -115,18 +116,9 @@ def masked_seed_means(x, mask):
     return np.where(count > 0, np.where(mask, x, 0.0).sum(1) / np.maximum(count, 1), np.nan)
 
 
-# Where episodes end (issue 18, "characterise the trap"): at the goal, or else by the end point's
-# distance to the goal over the start's, d_end / d0: past the halfway bump (< 1/4), near it
-# (1/4 to 3/4: the paper's "converges to the halfway point"), or short of it (> 3/4).
-END_STATES = ("goal", "past_halfway", "near_halfway", "short_of_halfway")
-
-
 def end_state_cells(m):
-    """{end_<state>_pct, ...} with Wilson intervals: the four END_STATES, summing to 100 %."""
-    goal = np.asarray(m["reached_goal"]) > 0
-    frac = np.asarray(m["end_distance_frac"], float)
-    states = {"goal": goal, "past_halfway": ~goal & (frac < 0.25),
-              "near_halfway": ~goal & (frac >= 0.25) & (frac <= 0.75), "short_of_halfway": ~goal & (frac > 0.75)}
+    """{end_<state>_pct, ...} with Wilson intervals: where the episodes ended (common.outcomes)."""
+    states = end_states(m["reached_goal"], m["end_distance_frac"])
     return {k: v for name in END_STATES for k, v in rate_cells(f"end_{name}", states[name]).items()}
 
 
@@ -229,9 +221,9 @@ def table1(quick, jobs=None, preset="literal"):
                                   "half-width over seeds",
                 "columns": "success_rate_pct etc. with actions sampled from the policy (as in training); "
                            "success_rate_mean_action_pct with the deterministic mean action",
-                "end_states": "where each episode ended (table1.END_STATES): at the goal (reached_goal), else by "
-                              "d_end / d0 < 1/4 past the halfway bump, 1/4..3/4 near it, > 3/4 short of it; "
-                              "end_<state>_pct with Wilson intervals"},
+                "end_states": "where each episode ended (experiments/common/outcomes.py): at the goal "
+                              "(reached_goal), else by d_end / d0 < 1/4 past the halfway bump, 1/4..3/4 near it, "
+                              "> 3/4 short of it; end_<state>_pct with Wilson intervals"},
         seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "table1.md", "end_states.md"]))
     print(table_markdown(rows))
     print(end_states_markdown(rows))
