@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from experiments.bench import engines as eng
+from experiments.common.stats import wilson_ci95
 from experiments.sweeps.runner import RunSpec
 
 
@@ -44,6 +45,8 @@ def test_curve_summary_uses_each_seeds_last_episodes():
     assert s["final_return"] == pytest.approx(2.0) and s["final_return_per_seed"] == [1.0, 3.0]
     assert s["goal_fraction"] == pytest.approx(0.25) and s["goal_fraction_per_seed"] == [0.5, 0.0]
     assert s["final_return_ci95"] == pytest.approx(12.706 * 1.0, rel=1e-3)  # t(0.975, 1) x sd 1.414 / sqrt 2
+    assert (s["goal_hits"], s["goal_episodes"]) == (10, 40)
+    assert s["goal_fraction_wilson95"] == pytest.approx(list(wilson_ci95(10, 40)))
     one = eng.curve_summary(returns[:1, :5], reached[:1, :5], last=20)  # fewer episodes than `last`: all of them
     assert one["last_episodes"] == 5 and math.isnan(one["final_return_ci95"])
     with pytest.raises(ValueError):
@@ -51,8 +54,8 @@ def test_curve_summary_uses_each_seeds_last_episodes():
 
 
 def test_curve_agreement_against_cs_interval():
-    c = {"final_return": 10.0, "final_return_ci95": 2.0, "goal_fraction": 0.5, "goal_fraction_ci95": 0.1}
-    near = {"final_return": 11.5, "final_return_ci95": 5.0, "goal_fraction": 0.45, "goal_fraction_ci95": 0.3}
+    c = {"final_return": 10.0, "final_return_ci95": 2.0, "goal_fraction": 0.5, "goal_fraction_wilson95": [0.4, 0.6]}
+    near = {"final_return": 11.5, "final_return_ci95": 5.0, "goal_fraction": 0.45, "goal_fraction_wilson95": [0.2, 0.7]}
     far = {**near, "goal_fraction": 0.7}
     one_seed = {**c, "final_return_ci95": float("nan")}
     out = eng.curve_agreement({"ppo": {"c": c, "mjx": near}, "htron": {"c": c, "mjx": far},
@@ -60,6 +63,10 @@ def test_curve_agreement_against_cs_interval():
     assert out["ppo"] == {"final_return_mjx_inside_c": True, "goal_fraction_mjx_inside_c": True, "agrees": True}
     assert out["htron"]["goal_fraction_mjx_inside_c"] is False and out["htron"]["agrees"] is False
     assert out["trpo"]["final_return_mjx_inside_c"] is None and out["trpo"]["agrees"] is None
+    # C never at the goal in 120 episodes: Wilson [0, 3.1 %] still holds one MJX episode at the goal
+    zero = {**c, "goal_fraction": 0.0, "goal_fraction_wilson95": list(wilson_ci95(0, 120))}
+    assert eng.curve_agreement({"ppo": {"c": zero, "mjx": {**near, "goal_fraction": 1 / 120}}})["ppo"]["agrees"]
+    assert not eng.curve_agreement({"ppo": {"c": zero, "mjx": {**near, "goal_fraction": 0.05}}})["ppo"]["agrees"]
 
 
 def test_with_backend_replaces_only_the_backend():

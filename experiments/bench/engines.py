@@ -13,9 +13,12 @@ on which engine stepped the robot.
 2. Fig. 2's goal-reaching curves of PPO and HTRON (calibrated preset, sigma 0.25, seeds 0-5,
    120 updates): Fig. 2's own specs (settings.run_spec) with only the backend replaced, trained
    as one joint program per backend (experiments.sweeps.joint, checkpointed, resumable). Final
-   return (mean of each seed's last 20 episodes) and goal fraction of those episodes, mean and
-   95 % t-interval over seeds; verdict: the MJX mean lies inside C's interval. The C curves are
-   Fig. 2's own (same specs; a joint program is bit-identical per spec).
+   return (mean of each seed's last 20 episodes), mean and 95 % t-interval over seeds, and the
+   goal fraction of those episodes with the 95 % Wilson interval of the pooled episodes (a rate,
+   treated as Table 1 treats rates: a t-interval over seeds that all score 0 has zero width, so
+   one MJX episode at the goal would fail it; the first full run, at 484b78f, did exactly that);
+   verdict: MJX's number lies inside C's interval. The C curves are Fig. 2's own (same specs; a
+   joint program is bit-identical per spec).
 
 Writes <out>/engines.json (provenance manifest with every number) and engines.png.
 
@@ -39,7 +42,7 @@ import time
 import numpy as np
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-from experiments.common.stats import mean_ci95, smooth
+from experiments.common.stats import mean_ci95, smooth, wilson_ci95
 
 BACKENDS = ("c", "mjx")
 CURVE_METHODS = ("ppo", "htron")
@@ -104,7 +107,8 @@ def planner_agreement(rows, metrics=("success_rate", "reached_goal")):
 def curve_summary(returns, reached, last=LAST):
     """Final numbers of one method on one backend from its training episodes [seeds, episodes]:
     each seed's mean return and goal fraction over its last `last` episodes, then mean and 95 %
-    t half-width over seeds (NaN half-width with one seed)."""
+    t half-width over seeds (NaN half-width with one seed); the goal fraction also as a pooled rate
+    over every seed's last episodes, with its 95 % Wilson interval (goal_fraction_wilson95)."""
     returns, reached = np.asarray(returns, float), np.asarray(reached, float)
     if returns.ndim != 2 or returns.shape != reached.shape or returns.size == 0:
         raise ValueError(f"curve_summary: need returns and reached [seeds, episodes] of one shape, "
@@ -114,15 +118,21 @@ def curve_summary(returns, reached, last=LAST):
     for name, per_seed in (("final_return", returns[:, -n:].mean(1)), ("goal_fraction", (reached[:, -n:] > 0.5).mean(1))):
         mean, half = mean_ci95(per_seed)
         out.update({name: float(mean), f"{name}_ci95": float(half), f"{name}_per_seed": [round(float(v), 4) for v in per_seed]})
+    hits = int((reached[:, -n:] > 0.5).sum())
+    out.update(goal_episodes=int(reached[:, -n:].size), goal_hits=hits,
+               goal_fraction_wilson95=[float(v) for v in wilson_ci95(hits, reached[:, -n:].size)])
     return out
 
 
-def curve_agreement(summaries, keys=("final_return", "goal_fraction")):
-    """{method: {key_mjx_inside_c: bool or None, ..., agrees}} from {method: {backend: curve_summary}}."""
+def curve_agreement(summaries):
+    """{method: {key_mjx_inside_c: bool or None, ..., agrees}} from {method: {backend: curve_summary}}:
+    the final return inside C's t-interval over seeds, the goal fraction inside C's Wilson interval."""
     out = {}
     for method, by_backend in summaries.items():
         c, mjx = by_backend["c"], by_backend["mjx"]
-        verdicts = {f"{k}_mjx_inside_c": inside(mjx[k], c[k] - c[f"{k}_ci95"], c[k] + c[f"{k}_ci95"]) for k in keys}
+        verdicts = {"final_return_mjx_inside_c": inside(mjx["final_return"], c["final_return"] - c["final_return_ci95"],
+                                                        c["final_return"] + c["final_return_ci95"]),
+                    "goal_fraction_mjx_inside_c": inside(mjx["goal_fraction"], *c["goal_fraction_wilson95"])}
         out[method] = {**verdicts, "agrees": None if None in verdicts.values() else all(verdicts.values())}
     return out
 
@@ -220,10 +230,12 @@ def print_report(rows, planner_verdicts, summaries, curve_verdicts):
               f"[{c['success_rate_ci95_low_pct']:.1f}, {c['success_rate_ci95_high_pct']:.1f}] MJX {mjx['success_rate_pct']:5.1f}"
               f" | reached C {c['reached_goal_pct']:5.1f} MJX {mjx['reached_goal_pct']:5.1f} | steps C "
               f"{c['avg_trajectory_length_steps']} MJX {mjx['avg_trajectory_length_steps']} | agrees: {v['agrees']}")
-    print(f"curves ({CURVE_SCENARIO}, last {LAST} episodes per seed; mean ± 95 % t half-width over seeds):")
+    print(f"curves ({CURVE_SCENARIO}, last {LAST} episodes per seed; return: mean ± 95 % t half-width over seeds; "
+          "goal: pooled rate [95 % Wilson]):")
     for method, by_backend in summaries.items():
         cells = " | ".join(f"{b}: return {s['final_return']:.2f} ± {s['final_return_ci95']:.2f}, goal "
-                           f"{s['goal_fraction']:.2f} ± {s['goal_fraction_ci95']:.2f}, {s['train_wall_s']:.0f} s"
+                           f"{s['goal_fraction']:.3f} [{s['goal_fraction_wilson95'][0]:.3f}, "
+                           f"{s['goal_fraction_wilson95'][1]:.3f}], {s['train_wall_s']:.0f} s"
                            for b, s in by_backend.items())
         print(f"  {method:<6} {cells} | agrees: {curve_verdicts[method]['agrees']}")
 
