@@ -27,6 +27,8 @@ import sys
 import tempfile
 import time
 
+from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+
 
 def _cpu_s():
     r = resource.getrusage(resource.RUSAGE_SELF)  # microsecond resolution (os.times: 10 ms)
@@ -131,7 +133,10 @@ def main(argv=None):
     p.add_argument("--inner", type=int, default=10, help="env steps per timed call (a jitted fori_loop)")
     p.add_argument("--baseline-rev", default=None)
     p.add_argument("--option", action="append", default=[], help="NAME=VALUE NavConfig override (repeatable)")
+    p.add_argument("--out", default=os.path.join("results", "bench", "lidar.json"),
+                   help="where the table and its manifest go (default results/bench/lidar.json)")
     args = p.parse_args(argv)
+    t_start = time.time()
 
     import jax
     import jax.numpy as jnp
@@ -186,10 +191,21 @@ def main(argv=None):
     print(f"batch {args.batch}, {args.inner} steps/call, {args.repeats} calls, cpu_count {os.cpu_count()}, "
           f"loadavg {os.getloadavg()[0]:.2f}; us per env step (median)")
     print(f"{'kernel':48s} {'wall_us':>9s} {'cpu_us':>9s} {'min_cpu_us':>10s}")
+    table = {}
     for k in fns:
         w, c = statistics.median(walls[k]), statistics.median(cpus[k])
-        print(f"{k:48s} {1e6 * w / per:9.1f} {1e6 * c / per:9.1f} {1e6 * min(cpus[k]) / per:10.1f}")
+        table[k] = {"wall_us": round(1e6 * w / per, 2), "cpu_us": round(1e6 * c / per, 2),
+                    "min_cpu_us": round(1e6 * min(cpus[k]) / per, 2)}
+        print(f"{k:48s} {table[k]['wall_us']:9.1f} {table[k]['cpu_us']:9.1f} {table[k]['min_cpu_us']:10.1f}")
     sys.stdout.flush()
+    from experiments.common.provenance import atomic_write_json, manifest
+
+    atomic_write_json(args.out, manifest(
+        config={"batch": args.batch, "repeats": args.repeats, "inner": args.inner, "baseline_rev": args.baseline_rev,
+                "options": args.option, "unit": "us per env step: median wall, median and minimum process CPU over "
+                                                 "the repeats (each a jitted fori_loop of `inner` vmapped steps)"},
+        seeds=[0], wall_time_s=time.time() - t_start, loadavg=list(os.getloadavg()), kernels=table))
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
