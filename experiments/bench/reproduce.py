@@ -4,8 +4,9 @@
 
 It does not re-run anything: each `make reproduce-*` records its wall time in its own
 manifest (results/<target>/manifest.json, results/quick/<target>/ for QUICK=1); this gathers
-them beside the speed targets of issue 3 (full Fig. 2 <= 20 min, goal 10; QUICK=1 ~2 min) and
-issue 9 (the study <= 60 min, QUICK=1 <= 5 min),
+them beside the speed targets of issue 3 (full Fig. 2 <= 20 min) and 17 (Fig. 2 <= 300 s,
+QUICK=1 <= 60 s), issue 9 (the study <= 60 min, QUICK=1 <= 5 min) and issue 18 (the positive
+control <= 10 min, the mechanism <= 15 min, the 20-seed verdict <= 60 min),
 with each run's git commit, date, device and whether it started from scratch. A run that
 resumed from checkpoints is listed but not compared with the targets: its time is partial.
 Targets whose manifest is absent here (e.g. results/quick/ is not committed) keep the entry
@@ -21,13 +22,17 @@ import os
 from experiments.common.provenance import atomic_write_json, manifest
 
 TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
-    "fig2": ("results/fig2/manifest.json", 1200, 600),
+    "fig2": ("results/fig2/manifest.json", 1200, 300),
     "fig3": ("results/fig3/manifest.json", None, None),
-    "quick/fig2": ("results/quick/fig2/manifest.json", None, 120),
+    "quick/fig2": ("results/quick/fig2/manifest.json", None, 60),
     # the study's calibrated preset (the default of `make reproduce-fig2`), same targets
-    "calibrated/fig2": ("results/calibrated/fig2/manifest.json", 1200, 600),
+    "calibrated/fig2": ("results/calibrated/fig2/manifest.json", 1200, 300),
     "calibrated/fig3": ("results/calibrated/fig3/manifest.json", None, None),
-    "quick/calibrated/fig2": ("results/quick/calibrated/fig2/manifest.json", None, 120),
+    "quick/calibrated/fig2": ("results/quick/calibrated/fig2/manifest.json", None, 60),
+    # issue 18's parts, each from one make target
+    "control": ("results/control/manifest.json", 600, None),
+    "mechanism": ("results/mechanism/mechanism.json", 900, None),
+    "verdict": ("results/verdict/manifest.json", 3600, None),
 }
 OUT = "results/bench/reproduce.json"
 # The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min): `make study`'s end-to-end
