@@ -116,7 +116,7 @@ def test_end_states_classify_each_episode_once_by_goal_then_distance_fraction():
     assert (row["end_near_halfway_ci95_low_pct"], row["end_near_halfway_ci95_high_pct"]) == (round(100 * low, 2),
                                                                                           round(100 * high, 2))
     assert "| goal | PPO | 16.7 [" in end_states_markdown([row])
-    assert end_distance_frac([5.0, -2.0], [20.0, 4.0]).tolist() == [0.75, 1.5]
+    assert end_distance_frac(np.array([5.0, -2.0]), np.array([20.0, 4.0])).tolist() == [0.75, 1.5]
     with pytest.raises(ValueError, match="shape"):
         end_states(np.zeros(3), np.zeros(2))
     with pytest.raises(ValueError, match="nan"):

@@ -14,8 +14,9 @@ END_STATES = ("goal", "past_halfway", "near_halfway", "short_of_halfway")
 
 
 def end_distance_frac(goal_progress, d0):
-    """d_end / d0 from an episode's summed goal_progress (d0 - d_end) and its d0."""
-    return 1.0 - np.asarray(goal_progress, float) / np.asarray(d0, float)
+    """d_end / d0 from an episode's summed goal_progress (d0 - d_end) and its d0 (numpy or jax
+    arrays: Table 1 computes it inside its jitted evaluation)."""
+    return 1.0 - goal_progress / d0
 
 
 def end_states(reached_goal, frac) -> dict:

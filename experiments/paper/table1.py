@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from experiments.common.outcomes import END_STATES, end_states
+from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
 from experiments.common.stats import mean_ci95, wilson_ci95
 from experiments.paper.settings import LABELS, METHODS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings, trainer_for
 from experiments.paper.train_all import train_all
@@ -42,7 +42,7 @@ def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound
     xy = jnp.concatenate([xy_of(states)[None], transitions.record])  # frozen after the end: no more distance
     metrics = episode_metrics(transitions)
     metrics["path_length_m"] = jnp.linalg.norm(jnp.diff(xy, axis=0), axis=-1).sum(0)
-    metrics["end_distance_frac"] = 1.0 - metrics["goal_progress"] / states.info["d0"]  # outcomes.end_distance_frac
+    metrics["end_distance_frac"] = end_distance_frac(metrics["goal_progress"], states.info["d0"])
     return metrics
 
 
