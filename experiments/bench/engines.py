@@ -43,6 +43,7 @@ import numpy as np
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 from experiments.common.stats import mean_ci95, smooth, wilson_ci95
+from experiments.sweeps.runner import per_episode
 
 BACKENDS = ("c", "mjx")
 CURVE_METHODS = ("ppo", "htron")
@@ -198,11 +199,6 @@ def train_curves(sizes):
     tasks = [joint_task(f"{CURVE_SCENARIO}/{b}", specs, checkpoint_dir(), len(specs[0].seeds) * len(specs))
              for b, specs in groups.items()]
     return dict(zip(groups, run_in_threads(tasks, 1)))
-
-
-def per_episode(result, key):
-    """[seeds, training episodes] of one metric of a sweep (one sigma)."""
-    return np.asarray(result.metrics[key][:, 0], float).reshape(len(result.spec.seeds), -1)
 
 
 def curve_results(trained):

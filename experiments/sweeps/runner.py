@@ -201,6 +201,11 @@ class SweepResult:
     resumed_from: int  # updates restored from a checkpoint (0: fresh)
 
 
+def per_episode(result, key):
+    """[seeds, training episodes] of one metric of a sweep (its first sigma)."""
+    return np.asarray(result.metrics[key][:, 0], float).reshape(len(result.spec.seeds), -1)
+
+
 class SweepStopped(KeyboardInterrupt):
     """Raised between chunks when asked to stop; the last checkpoint is complete."""
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments.common.stats import welch_diff_ci95
+from experiments.sweeps.runner import per_episode
 
 LAST = 20
 GAUSSIAN = ("reinforce", "ppo", "trpo")
@@ -23,9 +24,7 @@ def per_seed_rows(cell, results, last: int = LAST) -> list:
     each the mean of the `last` episodes before the read (LAST; fewer only in a smoke test)."""
     rows = []
     for r in results:
-        n = len(r.spec.seeds)
-        ret = np.asarray(r.metrics["return"])[:, 0].reshape(n, -1)
-        goal = np.asarray(r.metrics["success"])[:, 0].reshape(n, -1)
+        ret, goal = per_episode(r, "return"), per_episode(r, "success")
         for label, end in cell.reads:
             if end > ret.shape[1] or end < last:
                 raise ValueError(f"{cell.name}: read {label} at episode {end} needs {last}..{ret.shape[1]} episodes")
@@ -87,9 +86,7 @@ def prefix_check(budget_results, short_results, episodes: int) -> dict:
         s = short[r.spec.method]
         if tuple(s.spec.seeds) != tuple(r.spec.seeds):
             raise ValueError(f"prefix_check: {r.spec.method} seeds differ ({s.spec.seeds} vs {r.spec.seeds})")
-        n = len(r.spec.seeds)
-        a = np.asarray(r.metrics["return"])[:, 0].reshape(n, -1)[:, :episodes]
-        b = np.asarray(s.metrics["return"])[:, 0].reshape(n, -1)[:, :episodes]
+        a, b = per_episode(r, "return")[:, :episodes], per_episode(s, "return")[:, :episodes]
         out[r.spec.method] = float(np.max(np.abs(a - b)))
     return {"episodes": episodes, "max_abs_return_difference": out,
             "identical": bool(out) and all(v == 0.0 for v in out.values())}
