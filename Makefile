@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines reproduce-fig1 \
-        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-verdict \
+        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-verdict \
         reproduce-all clean
 
 venv: $(STAMP)
@@ -17,9 +17,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # Two workers (both cores: the suite is compile-bound, and XLA compiles on one thread), one
-# test file per worker so module fixtures compile once.
+# test file per worker so module fixtures compile once. XLA's backend (LLVM) optimisation is
+# off: it halves most compiles and the suite compares numbers only within itself, never with
+# results made at full optimisation (README, Tests). test-all compiles as users do.
+TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0)
 test: $(STAMP)
-	$(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests
+	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests
 
 test-all: $(STAMP)
 	$(VPY) -m pytest -q tests
@@ -85,6 +88,10 @@ reproduce-mechanism: $(STAMP)
 
 # Issue 18, part 3: the verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
 # the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
+# Issue 18 part 2's learning ablation (protocol amendment 9): ablations, not the paper's method.
+reproduce-ablation: $(STAMP)
+	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,)
+
 reproduce-verdict: $(STAMP)
 	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,)
 

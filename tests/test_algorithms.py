@@ -166,6 +166,23 @@ def test_training_is_nan_free_under_extreme_cauchy_samples(method):
         assert np.all(np.isfinite(value)), key
 
 
+@pytest.mark.parametrize("method", ["htron", "reinforce"])
+def test_return_normalisation_ablation_changes_the_update_and_stays_finite(method):
+    """return_normalisation='per_episode' reaches the update (other params than 'none' from the
+    same init, on an env with a reward every step, episodes shorter than the rollout so masked
+    steps are NaN), and stays finite. The default 'none' is the estimator as written."""
+    env = CountdownEnv(episode_steps=4, action_size=1)
+    params = {}
+    for normalisation in ("none", "per_episode"):
+        config = tiny_config(method, episodes_per_update=3, num_updates=2, return_normalisation=normalisation)
+        trainer = make_trainer(env, config, episode_length=6)
+        state, metrics = run_jit(trainer, trainer.init(jax.random.PRNGKey(0), 0.5), 2)
+        params[normalisation] = jax.tree_util.tree_leaves(state.params)
+        assert all(np.all(np.isfinite(leaf)) for leaf in params[normalisation])
+        assert all(np.all(np.isfinite(v)) for v in metrics.values())
+    assert any(not np.array_equal(a, b) for a, b in zip(params["none"], params["per_episode"]))
+
+
 @pytest.mark.parametrize("method", ["reinforce", "ppo", "trpo"])
 def test_distribution_option_cauchy_is_the_distribution_that_acts(method):
     """With distribution='cauchy' the acting policy's log-prob is the Cauchy density of its raw
@@ -198,6 +215,8 @@ def test_distribution_option_cauchy_is_the_distribution_that_acts(method):
         ("trpo", dict(max_kl=float("nan")), r"max_kl must be a finite number > 0, got nan"),
         ("trpo", dict(backtrack_ratio=1.0), r"backtrack_ratio must be in \(0.0, 1.0\), got 1.0"),
         ("htron", dict(gama=0.9), r"unknown config field\(s\) \['gama'\] for method 'htron'"),
+        ("reinforce", dict(return_normalisation="batch"),
+         r"return_normalisation must be one of \['none', 'per_episode'\], got 'batch'"),
     ],
 )
 def test_bad_config_raises_a_clear_error(method, overrides, message):

@@ -17,7 +17,7 @@ from htron_jax.advantages import generalized_advantages, masked_mean
 from htron_jax.distributions import get_distribution
 from htron_jax.htron import horizon_weights, htron_surrogate, sample_horizon
 from htron_jax.networks import make_policy_network
-from htron_jax.policy_gradient import clipped_adam
+from htron_jax.policy_gradient import clipped_adam, reward_to_go_surrogate, standardise_per_episode
 from htron_jax.ppo import ppo_clipped_surrogate
 from htron_jax.reinforce import reinforce_surrogate
 from htron_jax.rollout import Transition
@@ -120,6 +120,38 @@ def test_htron_surrogate_gradient_equals_the_literal_double_sum_of_eq7():
         return htron_surrogate(theta * jnp.asarray(scores, jnp.float32), jnp.asarray(rewards, jnp.float32), weights)
 
     np.testing.assert_allclose(-jax.grad(loss)(jnp.ones((T, N))), expected, rtol=1e-5, atol=1e-6)
+
+
+def test_per_episode_normalisation_standardises_each_episodes_coefficients_over_its_steps():
+    """The ablation (return_normalisation='per_episode'): each grad log pi_tau is multiplied by
+    its episode's weighted reward-to-go standardised over the counted steps (numpy by hand);
+    uncounted steps get 0, and a constant reward-to-go gives zeros, not NaN."""
+    rng = np.random.default_rng(1)
+    T, N, gamma = 6, 3, 0.9
+    scores = rng.normal(size=(T, N))
+    rewards = rng.normal(size=(T, N))
+    rewards[:, 2] = 0.0  # a constant (all-zero) reward-to-go
+    mask = np.ones((T, N))
+    mask[4:, 0] = 0.0  # episode 0 counts only its first 4 steps
+    weights = horizon_weights(jnp.asarray([5, 5, 5]), gamma, T)
+    expected = np.zeros((T, N))
+    for n in range(N):
+        rtg = np.array([sum(gamma ** (t / 2) * rewards[t, n] for t in range(tau, T)) for tau in range(T)])
+        keep = mask[:, n] > 0
+        z = np.zeros(T)
+        z[keep] = (rtg[keep] - rtg[keep].mean()) / (rtg[keep].std() + 1e-8)
+        expected[:, n] = z * scores[:, n] / N
+
+    def loss(theta):
+        return reward_to_go_surrogate(theta * jnp.asarray(scores, jnp.float32), jnp.asarray(rewards, jnp.float32),
+                                      weights, normalise_mask=jnp.asarray(mask, jnp.float32))
+
+    grad = -jax.grad(loss)(jnp.ones((T, N)))
+    np.testing.assert_allclose(grad, expected, rtol=1e-4, atol=1e-5)
+    assert np.all(np.isfinite(grad)) and np.all(np.asarray(grad)[:, 2] == 0.0) and np.all(np.asarray(grad)[4:, 0] == 0.0)
+    z = standardise_per_episode(jnp.asarray(rng.normal(size=(T, N)), jnp.float32), jnp.ones((T, N)))
+    np.testing.assert_allclose(np.asarray(z).mean(0), 0.0, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(z).std(0), 1.0, rtol=1e-5)
 
 
 def test_horizon_weights_are_sqrt_gamma_powers_up_to_the_horizon():

@@ -1,0 +1,87 @@
+"""CLI of the learning ablation: `python -m experiments.ablation [--quick] [--jobs N]` (make reproduce-ablation).
+
+Trains amendment 9's runs (experiments/ablation/cells.py: HTRON and Reinforce, each as the paper
+writes it, with a per-episode return normalisation, with 10 episodes per update, and with both;
+1200 episodes each on the calibrated goal scene), checkpointed under results/checkpoints (rerun
+to resume), then writes per_seed.csv, summary.csv, summary.md, curves.png and manifest.json to
+results/ablation/ (results/quick/ablation/ with --quick: a smoke test, not evidence).
+These are ablations, not the paper's method.
+"""
+
+from __future__ import annotations
+
+from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+
+import argparse
+import os
+import sys
+import time
+
+TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
+         "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(prog="python -m experiments.ablation", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="2 seeds, 100 episodes read at 10/30/100: a smoke test")
+    p.add_argument("--jobs", type=int, default=2,
+                   help="joint programs run at once (default 2: both cores busy; results do not depend on it)")
+    p.add_argument("--out", default=None, help="output folder (default results/ablation or results/quick/ablation)")
+    args = p.parse_args(argv)
+    if args.jobs < 1:
+        p.error(f"--jobs must be >= 1, got {args.jobs}")
+    return args
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    from experiments.ablation import cells as c
+    from experiments.ablation import readout
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+    from experiments.paper.settings import checkpoint_dir
+    from experiments.sweeps.joint import joint_task
+    from experiments.sweeps.thread_pool import run_in_threads
+
+    t0 = time.time()
+    size = c.QUICK if args.quick else c.FULL
+    programs = c.make_programs(args.quick)
+    folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "ablation")
+    tasks = [joint_task(name, [run.spec for run in runs], checkpoint_dir(),
+                        len(size["seeds"]) * sum(c.VARIANTS[run.variant][0] for run in runs))
+             for name, runs in programs.items()]
+    results = dict(zip(programs, run_in_threads(tasks, args.jobs)))
+    runs = [run for name in programs for run in programs[name]]
+    flat = [r for name in programs for r in results[name]]
+
+    reads = c.reads(size)
+    rows = readout.per_seed_rows(runs, flat, reads, size["last"])
+    table = readout.summary(rows)
+    md = readout.markdown(table)  # every read-out computed before the first file is written
+    check = readout.reference_check(runs, flat) if not args.quick else {"identical": None, "note": "--quick"}
+    os.makedirs(folder, exist_ok=True)
+    atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
+    atomic_write_csv(os.path.join(folder, "summary.csv"), table)
+    atomic_write_text(os.path.join(folder, "summary.md"), md)
+    readout.plot(runs, flat, size["last"], os.path.join(folder, "curves.png"), TITLE)
+    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+        config={"protocol": "results/study/protocol.md (amendment 9)", "what": "ablation, not the paper's method",
+                "quick": args.quick, "jobs": args.jobs, "last_episodes": size["last"], "sigma": c.SIGMA,
+                "preset": c.PRESET, "scenario": c.SCENARIO, "reads": dict(reads),
+                "variants": {v: {"episodes_per_update": k, "return_normalisation": n} for v, (k, n) in c.VARIANTS.items()},
+                "runs": [{"method": run.method, "variant": run.variant, "program": name, "run_key": run.spec.key(),
+                          "num_updates": run.spec.num_updates, "algo_overrides": dict(run.spec.algo_overrides),
+                          "env_overrides": dict(run.spec.env_overrides)}
+                         for name in programs for run in programs[name]]},
+        seeds=size["seeds"], wall_time_s=time.time() - t0, reference_check=check,
+        train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in results.items()},
+        resumed_updates={name: r[0].resumed_from for name, r in results.items()},
+        outputs=["per_seed.csv", "summary.csv", "summary.md", "curves.png"]))
+    print(md)
+    if check["identical"] is False:
+        print(f"WARNING: the paper variant differs from {check['path']}: {check}", file=sys.stderr)
+    print(f"wrote {folder}/ in {time.time() - t0:.0f} s", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
