@@ -80,7 +80,7 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
 
 def test_sharding_over_two_forced_host_devices(tmp_path, uninterrupted):
     out = run_script([str(tmp_path / "ckpt"), str(tmp_path / "m.npz")], updates=30,
-                     env={"XLA_FLAGS": "--xla_force_host_platform_device_count=2"})
+                     env={"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()})
     assert out.returncode == 0, out.stderr[-2000:]
     assert "devices 2" in out.stdout
     got = load(tmp_path / "m.npz")
