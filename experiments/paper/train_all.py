@@ -15,9 +15,11 @@ _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
 
 
 def default_jobs():
-    """Programs run at once: 1. A joint program already keeps both cores busy (all physics
-    threads are its own); two at once measured slower (results/bench/joint.json)."""
-    return 1
+    """Programs run at once: 2. Two joint programs at once ran 1.12x faster than one after the
+    other (results/bench/joint.json, `joint_programs_2_at_a_time`, new robot), and their
+    compiles (one XLA thread each) overlap. Each program keeps its own batch, so no number
+    depends on it (a different grouping would: the obstacle lidar's rounding depends on the batch)."""
+    return 2
 
 
 def groups_of(figure, quick, methods, scenarios, preset="literal"):
@@ -33,7 +35,7 @@ def groups_of(figure, quick, methods, scenarios, preset="literal"):
 def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=None, preset="literal"):
     """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
 
-    `jobs` joint programs run at once in threads (default 1), each C physics pool then gets
+    `jobs` joint programs run at once in threads (default 2), each C physics pool then gets
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
     """
     from experiments.sweeps.joint import joint_task
