@@ -91,17 +91,16 @@ def _agreement(name, keys, preset="literal"):
 
 
 def test_mjx_and_c_agree_on_the_goal_scene_hills():
-    """Issue 16 point 1 (fast subset): spin, drive, arc, stop from the default start and two
-    calibrated layouts end within 0.15 m and 5 % of yaw change in the two engines."""
+    """Issue 16 point 1 (fast subset): spin, drive, arc, stop from the default start, over the
+    goal scene's hills, end within 0.15 m and 5 % of yaw change in the two engines (one MJX
+    compile; the calibrated layouts are the slow test below)."""
     gap, yaw_gap, q = _agreement("htron_goal", [0])
-    gap2, yaw_gap2, _ = _agreement("htron_goal", [1, 2], preset="calibrated")
-    assert np.all(np.concatenate([gap, gap2]) <= 0.15), (gap, gap2)
-    assert np.all(np.concatenate([yaw_gap, yaw_gap2]) <= 5.0), (yaw_gap, yaw_gap2)
+    assert np.all(gap <= 0.15) and np.all(yaw_gap <= 5.0), (gap, yaw_gap)
     assert pc.path_length(q["c"])[0] > 3.0  # it did drive
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["htron_obstacles", "htron_terrain"])
+@pytest.mark.parametrize("name", ["htron_goal", "htron_obstacles", "htron_terrain"])
 def test_mjx_and_c_agree_on_every_scene(name):
     """Point 1 in full: default start and 4 calibrated layouts per scene."""
     gap, yaw_gap, _ = _agreement(name, [0])
