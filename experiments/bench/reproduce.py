@@ -6,7 +6,8 @@ It does not re-run anything: each `make reproduce-*` records its wall time in it
 manifest (results/<target>/manifest.json, results/quick/<target>/ for QUICK=1); this gathers
 them beside the speed targets of issue 3 (full Fig. 2 <= 20 min) and 17 (Fig. 2 <= 300 s,
 QUICK=1 <= 60 s), issue 9 (the study <= 60 min, QUICK=1 <= 5 min) and issue 18 (the positive
-control <= 10 min, the mechanism <= 15 min, the 20-seed verdict <= 60 min),
+control <= 10 min, the mechanism <= 15 min, the 20-seed verdict <= 60 min; the learning
+ablation is listed with no target of its own),
 with each run's git commit, date, device and whether it started from scratch. A run that
 resumed from checkpoints is listed but not compared with the targets: its time is partial.
 Targets whose manifest is absent here (e.g. results/quick/ is not committed) keep the entry
@@ -32,6 +33,7 @@ TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     # issue 18's parts, each from one make target
     "control": ("results/control/manifest.json", 600, None),
     "mechanism": ("results/mechanism/mechanism.json", 900, None),
+    "ablation": ("results/ablation/manifest.json", None, None),  # part 2's learning ablation (amendment 9)
     "verdict": ("results/verdict/manifest.json", 3600, None),
 }
 OUT = "results/bench/reproduce.json"
