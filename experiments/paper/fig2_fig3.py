@@ -15,6 +15,7 @@ from experiments.paper.settings import (COLORS, LABELS, METHODS, SCENARIO_TITLES
                                settings, sigma_for)
 from experiments.common.stats import mean_ci95, smooth
 from experiments.paper.train_all import default_jobs, train_all
+from experiments.sweeps.runner import per_episode
 from htron_jax.train import make_config
 
 CURVE_KEYS = ("return", "length", "success", "reached_goal", "steps_to_goal", "elevation_cost", "collisions", "flips")
@@ -58,7 +59,7 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
             if (method, scenario) not in results:
                 continue
             r = results[(method, scenario)]
-            ret = r.metrics["return"][:, 0].reshape(len(r.spec.seeds), -1)  # [seeds, episodes]
+            ret = per_episode(r, "return")  # [seeds, episodes]
             mean, half = mean_ci95(smooth(ret, window))
             ep = np.arange(1, ret.shape[1] + 1)
             label = f"{LABELS[method]} (σ={r.spec.sigmas[0]:g})"
@@ -83,8 +84,7 @@ def summary_rows(results, last=20):
     """Per run: mean return of each seed's last `last` episodes (mean, CI over seeds), success rate."""
     rows = []
     for (method, scenario), r in results.items():
-        ret = r.metrics["return"][:, 0].reshape(len(r.spec.seeds), -1)
-        succ = r.metrics["success"][:, 0].reshape(len(r.spec.seeds), -1)
+        ret, succ = per_episode(r, "return"), per_episode(r, "success")
         tail = ret[:, -last:].mean(1)
         m, h = mean_ci95(tail[:, None])
         rows.append(dict(scenario=scenario, method=method, sigma=r.spec.sigmas[0],
