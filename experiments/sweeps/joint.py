@@ -81,6 +81,19 @@ def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str
     return Task(name, episodes_per_update, specs[0].num_updates, run)
 
 
+def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int) -> dict:
+    """{name: [SweepResult, ...]} of {name: specs}: each group trained (or resumed) as one joint
+    program, `jobs` at a time under one tqdm bar counting training episodes."""
+    from experiments.sweeps.thread_pool import run_in_threads
+    from htron_jax.train import make_config
+
+    def episodes_per_update(specs):
+        return sum(len(s.runs()) * make_config(s.method, **dict(s.algo_overrides)).episodes_per_update for s in specs)
+
+    tasks = [joint_task(name, specs, checkpoint_dir, episodes_per_update(specs)) for name, specs in programs.items()]
+    return dict(zip(programs, run_in_threads(tasks, jobs)))
+
+
 def joint_program(specs: Sequence[RunSpec], physics_threads=None):
     """(Program, env steps per update of each spec) of check_joint-ed `specs`; the train state
     and metrics are dicts by spec key."""

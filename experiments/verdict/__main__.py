@@ -32,8 +32,7 @@ def main(argv=None):
     args = parse_args(argv)
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
     from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.joint import joint_task
-    from experiments.sweeps.thread_pool import run_in_threads
+    from experiments.sweeps.joint import run_joint_programs
     from experiments.verdict import cells as c
     from experiments.verdict import readout
 
@@ -44,8 +43,7 @@ def main(argv=None):
         sys.exit(f"python -m experiments.verdict: {e}")
     folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "verdict")
     size = c.QUICK if args.quick else c.FULL
-    tasks = [joint_task(cell.name, cell.specs, checkpoint_dir(), len(size["seeds"]) * len(cell.specs)) for cell in cells]
-    results = dict(zip([cell.name for cell in cells], run_in_threads(tasks, args.jobs)))
+    results = run_joint_programs({cell.name: cell.specs for cell in cells}, checkpoint_dir(), args.jobs)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
