@@ -18,9 +18,16 @@ def leaf_types(tree):
     return jax.tree.map(lambda x: (x.dtype, x.shape, getattr(x, "weak_type", False)), tree)
 
 
-@pytest.mark.parametrize("name", sorted(envs.ENV_NAMES))
-def test_registered_env_runs_jitted_and_vmapped(compiled_env, name):
-    ce = compiled_env(name, episode_length=EPISODE)
+# Every registered env on its default engine (MJX) is the slow check; the fast one compiles MJX
+# once (goal) and the other scenes on C: their lidar and terrain code is the engines' shared JAX.
+ENGINE_CASES = [pytest.param(name, backend, marks=[pytest.mark.slow] if (backend == "mjx") != (name == "htron_goal") else [])
+                for name in sorted(envs.ENV_NAMES) for backend in ("mjx", "c")]
+
+
+@pytest.mark.parametrize("name, backend", ENGINE_CASES)
+def test_registered_env_runs_jitted_and_vmapped(compiled_env, name, backend):
+    ce = compiled_env(name, episode_length=EPISODE, **({} if backend == "mjx" else {"backend": backend}))
+    assert ce.env.config.backend == backend  # mjx: what envs.make gives by default
     env = ce.env
     assert env.action_size == 2
     expected_obs = {"htron_goal": 4, "htron_obstacles": 4 + 720, "htron_terrain": 6}[name]
