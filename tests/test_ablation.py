@@ -6,14 +6,17 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import jax
 import numpy as np
 import pytest
 from scipy import stats
+from toy_envs import CountdownEnv
 
 from experiments.ablation import cells as c
 from experiments.ablation import readout
 from experiments.paper.settings import ALGO_PRESETS, run_spec
 from experiments.sweeps.joint import check_joint
+from htron_jax import make_config, make_trainer
 
 
 def test_the_specs_follow_amendment_9():
@@ -108,3 +111,20 @@ def test_reference_check_compares_the_paper_variant_with_a_committed_csv_as_writ
     moved = [fake("htron", [[1.2346, 2.0], [3.0, 4.0]], np.zeros((2, 2))), same[1]]
     assert readout.reference_check(runs, moved, str(path))["mismatches"] == {"htron": 1}
     assert readout.reference_check(runs, same, str(tmp_path / "absent.csv"))["identical"] is None
+
+
+@pytest.mark.parametrize("method", ["htron", "reinforce"])
+def test_return_normalisation_ablation_changes_the_update_and_stays_finite(method):
+    """return_normalisation='per_episode' reaches the update (other params than 'none' from the
+    same init, on an env with a reward every step, episodes shorter than the rollout so masked
+    steps are NaN), and stays finite. The default 'none' is the estimator as written."""
+    env = CountdownEnv(episode_steps=4, action_size=1)
+    params = {}
+    for normalisation in ("none", "per_episode"):
+        config = make_config(method, episodes_per_update=3, num_updates=2, hidden_sizes=(8,), return_normalisation=normalisation)
+        trainer = make_trainer(env, config, episode_length=6)
+        state, metrics = jax.jit(trainer.run, static_argnums=1)(trainer.init(jax.random.PRNGKey(0), 0.5), 2)
+        params[normalisation] = jax.tree_util.tree_leaves(state.params)
+        assert all(np.all(np.isfinite(leaf)) for leaf in params[normalisation])
+        assert all(np.all(np.isfinite(v)) for v in metrics.values())
+    assert any(not np.array_equal(a, b) for a, b in zip(params["none"], params["per_episode"]))

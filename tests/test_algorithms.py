@@ -166,23 +166,6 @@ def test_training_is_nan_free_under_extreme_cauchy_samples(method):
         assert np.all(np.isfinite(value)), key
 
 
-@pytest.mark.parametrize("method", ["htron", "reinforce"])
-def test_return_normalisation_ablation_changes_the_update_and_stays_finite(method):
-    """return_normalisation='per_episode' reaches the update (other params than 'none' from the
-    same init, on an env with a reward every step, episodes shorter than the rollout so masked
-    steps are NaN), and stays finite. The default 'none' is the estimator as written."""
-    env = CountdownEnv(episode_steps=4, action_size=1)
-    params = {}
-    for normalisation in ("none", "per_episode"):
-        config = tiny_config(method, episodes_per_update=3, num_updates=2, return_normalisation=normalisation)
-        trainer = make_trainer(env, config, episode_length=6)
-        state, metrics = run_jit(trainer, trainer.init(jax.random.PRNGKey(0), 0.5), 2)
-        params[normalisation] = jax.tree_util.tree_leaves(state.params)
-        assert all(np.all(np.isfinite(leaf)) for leaf in params[normalisation])
-        assert all(np.all(np.isfinite(v)) for v in metrics.values())
-    assert any(not np.array_equal(a, b) for a, b in zip(params["none"], params["per_episode"]))
-
-
 @pytest.mark.parametrize("method", ["reinforce", "ppo", "trpo"])
 def test_distribution_option_cauchy_is_the_distribution_that_acts(method):
     """With distribution='cauchy' the acting policy's log-prob is the Cauchy density of its raw
