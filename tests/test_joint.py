@@ -12,9 +12,10 @@ from experiments.sweeps.joint import run_joint_sweep
 from experiments.sweeps.runner import RunSpec, SweepStopped, run_sweep
 
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
-# The fast check: one method per update rule (Eq. (7) REINFORCE, PPO, TRPO) and both policy
-# families (Cauchy, Gaussian); all six together are the slow check (same code path, 2x the compile).
-FAST_METHODS = ("htron", "ppo", "trpo_cauchy")
+# The fast check: a REINFORCE-type and an actor-critic method (Eq. (7) and TRPO, Cauchy both);
+# PPO and the Gaussian family are in the sigma-grid check below (htron + ppo, joint vs alone);
+# all six together are the slow check (same code path, 3x the compile).
+FAST_METHODS = ("htron", "trpo_cauchy")
 TINY = (("backend", "c"), ("episode_length", 16))
 
 
@@ -88,14 +89,14 @@ def test_obstacles_lockstep_differs_only_in_the_lidar_by_float_rounding():
 def test_resume_after_a_stop_is_identical(tmp_path, separate):
     """Two of the methods (a REINFORCE-type and an actor-critic one): the resume path is the same
     for any number of methods, and two compile in a fraction of six's time."""
-    two = [s for s in specs() if s.method in ("htron", "ppo")]
+    two = [s for s in specs() if s.method in FAST_METHODS]
     with pytest.raises(SweepStopped, match="stopped after 1 chunks"):
         run_joint_sweep(two, checkpoint_dir=str(tmp_path), stop_after_chunks=1)
     (ckpt,) = tmp_path.glob("joint-goal-2-*.msgpack")
     seen = []
     resumed = run_joint_sweep(two, checkpoint_dir=str(tmp_path), progress=lambda *a: seen.append(a))
     assert [d for d, _, _ in seen] == [3]  # only the last chunk was left to do
-    assert [r.spec.method for r in resumed] == ["htron", "ppo"]
+    assert [r.spec.method for r in resumed] == list(FAST_METHODS)
     for a, b in zip(resumed, [separate[s.method] for s in two]):
         assert_same(a, b)
         assert a.resumed_from == 2 and a.env_steps == 1 * 16 * 2 and a.wall_time_s > 0

@@ -61,7 +61,7 @@ def test_tips_standing_sideways_on_50_degrees(tmp_path):
     assert np.max(np.asarray(flips)) == 1
 
 
-@pytest.mark.parametrize("backend,yaw", [("c", 0.0), ("c", np.pi / 2), ("mjx", 0.0),
+@pytest.mark.parametrize("backend,yaw", [("c", 0.0), ("c", np.pi / 2), pytest.param("mjx", 0.0, marks=pytest.mark.slow),
                                          pytest.param("mjx", np.pi / 2, marks=pytest.mark.slow)],
                          ids=["c-facing_up", "c-sideways", "mjx-facing_up", "mjx-sideways"])
 def test_parked_robot_holds_on_25_degrees(tmp_path, backend, yaw):
