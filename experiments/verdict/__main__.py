@@ -20,7 +20,8 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.verdict", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="2 seeds, 4-episode cells (budget 40): a smoke test")
-    p.add_argument("--jobs", type=int, default=1, help="joint programs run at once (default 1; results do not depend on it)")
+    p.add_argument("--jobs", type=int, default=2,
+                   help="joint programs run at once (default 2, the longest first; results do not depend on it)")
     p.add_argument("--out", default=None, help="output folder (default results/verdict or results/quick/verdict)")
     args = p.parse_args(argv)
     if args.jobs < 1:
@@ -43,7 +44,9 @@ def main(argv=None):
         sys.exit(f"python -m experiments.verdict: {e}")
     folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "verdict")
     size = c.QUICK if args.quick else c.FULL
-    results = run_joint_programs({cell.name: cell.specs for cell in cells}, checkpoint_dir(), args.jobs)
+    # the longest program first (the budget cell: 10x the episodes), so two run side by side to the end
+    longest_first = sorted(cells, key=lambda cell: -cell.specs[0].num_updates * len(cell.specs))
+    results = run_joint_programs({cell.name: cell.specs for cell in longest_first}, checkpoint_dir(), args.jobs)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
