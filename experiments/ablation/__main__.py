@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 
-import argparse
 import os
 import sys
 import time
@@ -21,26 +20,17 @@ TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Rei
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
 
 
-def positive_int(text):
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def parse_args(argv=None):
-    p = argparse.ArgumentParser(prog="python -m experiments.ablation", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true", help="2 seeds, 100 episodes read at 10/30/100: a smoke test")
-    p.add_argument("--jobs", type=positive_int, default=2,
-                   help="joint programs run at once (default 2: both cores busy; results do not depend on it)")
-    p.add_argument("--out", default=None, help="output folder (default results/ablation or results/quick/ablation)")
-    return p.parse_args(argv)
+    from experiments.common.cli import experiment_parser
+
+    return experiment_parser("python -m experiments.ablation", __doc__, "ablation",
+                             "2 seeds, 100 episodes read at 10/30/100: a smoke test").parse_args(argv)
 
 
 def main(argv=None):
     args = parse_args(argv)
     from experiments.ablation import cells as c, readout
+    from experiments.common.cli import output_folder
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
     from experiments.paper.settings import checkpoint_dir
     from experiments.sweeps.joint import run_joint_programs
@@ -48,7 +38,7 @@ def main(argv=None):
     t0 = time.time()
     size = c.QUICK if args.quick else c.FULL
     programs = c.make_programs(args.quick)
-    folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "ablation")
+    folder = output_folder(args, "ablation")
     results = run_joint_programs({name: [run.spec for run in runs] for name, runs in programs.items()},
                                  checkpoint_dir(), args.jobs)
     runs = [run for name in programs for run in programs[name]]

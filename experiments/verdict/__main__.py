@@ -10,27 +10,21 @@ from __future__ import annotations
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 
-import argparse
 import os
 import sys
 import time
 
 
 def parse_args(argv=None):
-    p = argparse.ArgumentParser(prog="python -m experiments.verdict", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true", help="2 seeds, 4-episode cells (budget 40): a smoke test")
-    p.add_argument("--jobs", type=int, default=2,
-                   help="joint programs run at once (default 2, the longest first; results do not depend on it)")
-    p.add_argument("--out", default=None, help="output folder (default results/verdict or results/quick/verdict)")
-    args = p.parse_args(argv)
-    if args.jobs < 1:
-        p.error(f"--jobs must be >= 1, got {args.jobs}")
-    return args
+    from experiments.common.cli import experiment_parser
+
+    return experiment_parser("python -m experiments.verdict", __doc__, "verdict",
+                             "2 seeds, 4-episode cells (budget 40): a smoke test").parse_args(argv)
 
 
 def main(argv=None):
     args = parse_args(argv)
+    from experiments.common.cli import output_folder
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
     from experiments.paper.settings import checkpoint_dir
     from experiments.sweeps.joint import run_joint_programs
@@ -42,7 +36,7 @@ def main(argv=None):
         cells = c.make_cells(args.quick)
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
-    folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "verdict")
+    folder = output_folder(args, "verdict")
     size = c.QUICK if args.quick else c.FULL
     # the longest program first (the budget cell: 10x the episodes), so two run side by side to the end
     longest_first = sorted(cells, key=lambda cell: -cell.specs[0].num_updates * len(cell.specs))

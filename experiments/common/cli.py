@@ -1,0 +1,29 @@
+"""The flags every training experiment's CLI shares (the verdict, the ablation): --quick for a
+smoke test under results/quick/, --jobs for joint programs run at once, --out for the folder."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def experiment_parser(prog: str, description: str, target: str, quick_help: str) -> argparse.ArgumentParser:
+    """A parser with --quick, --jobs (default 2, the longest program first; no number depends
+    on it) and --out (default results/<target>, or results/quick/<target> with --quick)."""
+    p = argparse.ArgumentParser(prog=prog, description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help=quick_help)
+    p.add_argument("--jobs", type=positive_int, default=2,
+                   help="joint programs run at once (default 2: both cores busy; results do not depend on it)")
+    p.add_argument("--out", default=None, help=f"output folder (default results/{target} or results/quick/{target})")
+    return p
+
+
+def output_folder(args, target: str) -> str:
+    return args.out or os.path.join("results", *(["quick"] if args.quick else []), target)
