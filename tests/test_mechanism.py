@@ -52,7 +52,8 @@ def test_group_rows_from_hand_made_measurements():
             "progress_final_m": np.array([0.0, -1.0, 1.0, 4.0]).reshape(shape),
             "reached_halfway": np.array([0, 0, 0, 1], bool).reshape(shape),
             "reached_goal": np.zeros(shape, bool), "ended_early": np.zeros(shape, bool),
-            "steps": np.full(shape, 10.0), "at_bound": np.ones(shape + (2,)), "at_high": np.zeros(shape + (2,))}
+            "steps": np.full(shape, 10.0), "at_bound": np.ones(shape + (2,)), "at_high": np.zeros(shape + (2,)),
+            "return": np.array([100.0, 300.0, 200.0, 200.0]).reshape(shape)}
     (row,) = group_rows("goal", [("cauchy", "htron", 0.25, None)], data)
     assert (row["inits"], row["episodes"], row["d0_mean_m"]) == (2, 4, 10.0)
     assert row["progress_best_m_mean"] == 3.0 and row["progress_best_m_max"] == 6.0
@@ -60,6 +61,8 @@ def test_group_rows_from_hand_made_measurements():
     assert row["reached_halfway"] == 0.25 and row["reached_halfway_init_max"] == 0.5
     assert row["at_bound_linear"] == 0.1 and row["at_plus_bound_angular"] == 0.0
     assert row["progress_best_m_mean_ci95_inits"] == pytest.approx(12.706 * 1.5, abs=1e-3)  # t(0.975, 1) * sd / sqrt(2)
+    assert row["return_mean"] == 200.0 and row["return_max"] == 300.0
+    assert row["return_mean_ci95_inits"] == 0.0  # both inits average 200
 
 
 def test_both_heads_start_from_the_same_initial_network_of_the_preset():

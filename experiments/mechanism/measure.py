@@ -81,7 +81,7 @@ def measure(env, groups, seeds, episodes_per_seed):
             at, high = bound_counts(tr.action, tr.valid, env_bound)
             out.append({"d0": states.info["d0"], "progress_best_m": best, "progress_final_m": final,
                         "reached_halfway": m["reached_halfway"] > 0, "reached_goal": m["reached_goal"] > 0,
-                        "ended_early": m["length"] < episode_length, "steps": m["length"],
+                        "ended_early": m["length"] < episode_length, "steps": m["length"], "return": m["return"],
                         "at_bound": at, "at_high": high})
         return {k: jnp.stack([o[k] for o in out]) for k in out[0]}
 

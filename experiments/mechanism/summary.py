@@ -65,6 +65,8 @@ def group_rows(scenario, groups, data):
             "scenario": scenario, "head": head, "method_config": method, "sigma": sigma, "inits": inits,
             "episodes": inits * episodes, "d0_mean_m": round(float(one["d0"].mean()), 3),
             **progress_cells(one),
+            **distribution_stats("return", one["return"]),  # the episode return the learners start from
+            "return_mean_ci95_inits": round(float(mean_ci95(np.asarray(one["return"], float).mean(axis=1))[1]), 4),
             **rate_cells("reached_halfway", one["reached_halfway"]),
             **rate_cells("reached_goal", one["reached_goal"]),
             **rate_cells("ended_early", one["ended_early"]),
