@@ -19,8 +19,10 @@ $(STAMP): pyproject.toml
 # Two workers (both cores: the suite is compile-bound, and XLA compiles on one thread), one
 # test file per worker so module fixtures compile once. XLA's backend (LLVM) optimisation is
 # off: it halves most compiles and the suite compares numbers only within itself, never with
-# results made at full optimisation (README, Tests). test-all compiles as users do.
-TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0)
+# results made at full optimisation (README, Tests). Each program is code-generated as one LLVM
+# module (split count 1): the default splits it for a parallel codegen that two workers on two
+# cores cannot use (~10 % of the suite). test-all compiles as users do.
+TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0 --xla_cpu_parallel_codegen_split_count=1)
 test: $(STAMP)
 	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests
 
