@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines reproduce-fig1 \
-        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-verdict \
+        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
 
 venv: $(STAMP)
@@ -88,12 +88,16 @@ reproduce-control: $(STAMP)
 reproduce-mechanism: $(STAMP)
 	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,)
 
-# Issue 18, part 3: the verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
-# the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 # Issue 18 part 2's learning ablation (protocol amendment 9): ablations, not the paper's method.
 reproduce-ablation: $(STAMP)
 	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,)
 
+# Issue 18 part 2 in one target: exploration before learning, the learning ablation, and the trap
+# (Table 1's end states; Table 1 trains Fig. 2's and Fig. 3's runs first where none are checkpointed).
+reproduce-mechanism-all: reproduce-mechanism reproduce-ablation reproduce-table1
+
+# Issue 18, part 3: the verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
+# the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 reproduce-verdict: $(STAMP)
 	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,)
 

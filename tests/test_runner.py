@@ -18,12 +18,15 @@ from experiments.common import provenance
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
+# The sweep every test here runs: in this process (the reference) and in subprocesses (killed,
+# resumed, sharded), from this one definition.
+SPEC = dict(method="htron", scenario="goal", seeds=(0, 1), sigmas=(0.25,), num_updates=30, chunk_updates=1,
+            env_overrides=(("backend", "c"), ("episode_length", 20)))
 SWEEP_SCRIPT = textwrap.dedent(
     """
     import sys, numpy as np
     from experiments.sweeps.runner import RunSpec, run_sweep
-    spec = RunSpec("htron", "goal", seeds=(0, 1), sigmas=(0.25,), num_updates={updates}, chunk_updates=1,
-                   env_overrides=(("backend", "c"), ("episode_length", 20)))
+    spec = RunSpec(**{spec!r})
     r = run_sweep(spec, checkpoint_dir=sys.argv[1])
     np.savez(sys.argv[2], **r.metrics)
     import jax
@@ -32,8 +35,8 @@ SWEEP_SCRIPT = textwrap.dedent(
 )
 
 
-def run_script(args, updates, env=None, wait=True):
-    cmd = [sys.executable, "-c", SWEEP_SCRIPT.format(updates=updates), *args]
+def run_script(args, env=None, wait=True):
+    cmd = [sys.executable, "-c", SWEEP_SCRIPT.format(spec=SPEC), *args]
     full_env = dict(os.environ, PYTHONPATH=ROOT, **(env or {}))
     if wait:
         return subprocess.run(cmd, cwd=ROOT, env=full_env, capture_output=True, text=True, timeout=300)
@@ -46,16 +49,16 @@ def load(path):
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
-    d = tmp_path_factory.mktemp("clean")
-    out = run_script([str(d / "ckpt"), str(d / "m.npz")], updates=30)
-    assert out.returncode == 0, out.stderr[-2000:]
-    return load(d / "m.npz")
+def uninterrupted():
+    """SPEC run to the end in this process: the numbers every other run here must give."""
+    from experiments.sweeps.runner import RunSpec, run_sweep
+
+    return {k: np.asarray(v) for k, v in run_sweep(RunSpec(**SPEC)).metrics.items()}
 
 
 def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     ckpt = tmp_path / "ckpt"
-    proc = run_script([str(ckpt), str(tmp_path / "m.npz")], updates=30, wait=False)
+    proc = run_script([str(ckpt), str(tmp_path / "m.npz")], wait=False)
     deadline = time.time() + 240
     while time.time() < deadline and proc.poll() is None:
         files = list(ckpt.glob("*.msgpack")) if ckpt.exists() else []
@@ -68,7 +71,7 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
     assert not (tmp_path / "m.npz").exists()
     # No temp files or half-written checkpoints left behind are ever read: the checkpoint is complete.
-    out = run_script([str(ckpt), str(tmp_path / "m.npz")], updates=30)
+    out = run_script([str(ckpt), str(tmp_path / "m.npz")])
     assert out.returncode == 0, out.stderr[-2000:]
     resumed = int(out.stdout.split("resumed")[1])
     assert 0 < resumed < 30, out.stdout
@@ -79,7 +82,7 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
 
 
 def test_sharding_over_two_forced_host_devices(tmp_path, uninterrupted):
-    out = run_script([str(tmp_path / "ckpt"), str(tmp_path / "m.npz")], updates=30,
+    out = run_script([str(tmp_path / "ckpt"), str(tmp_path / "m.npz")],
                      env={"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()})
     assert out.returncode == 0, out.stderr[-2000:]
     assert "devices 2" in out.stdout
@@ -130,11 +133,8 @@ def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_
 
     from experiments.sweeps.runner import RunSpec, run_sweep
 
-    tiny = (("backend", "c"), ("episode_length", 20))
-    same_as_fixture = RunSpec("htron", "goal", seeds=(0, 1), sigmas=(0.25,), num_updates=30, chunk_updates=1,
-                              env_overrides=tiny)
-    other = RunSpec("reinforce", "goal", seeds=(0, 1), sigmas=(0.5,), num_updates=30, chunk_updates=3,
-                    env_overrides=tiny)
+    same_as_fixture = RunSpec(**SPEC)
+    other = RunSpec(**{**SPEC, "method": "reinforce", "sigmas": (0.5,), "chunk_updates": 3})
     with ThreadPoolExecutor(2) as pool:
         a, b = pool.map(lambda spec: run_sweep(spec, physics_threads=1), [same_as_fixture, other])
     assert a.metrics.keys() == uninterrupted.keys()
