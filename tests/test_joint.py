@@ -66,9 +66,9 @@ def test_joint_with_a_sigma_grid_is_bit_identical():
 
 
 def test_obstacles_lockstep_differs_only_in_the_lidar_by_float_rounding():
-    """The one known difference: jnp.linalg.norm in envs/lidar.py compiles to a reduction whose
-    rounding depends on the batch size (XLA CPU), so at a bigger batch a few lidar beams differ
-    in the last bits. Everything else of the step is the same."""
+    """The one known difference: on XLA CPU the lidar's scan (envs/lidar.py) rounds differently
+    at another batch size, so at a bigger batch a few beams differ in the last bits (not located:
+    its horizontal norm is already written elementwise). Everything else of the step is the same."""
     import envs
     from htron_jax.rollout import from_action_fn, reset_episodes, run_episodes, run_episodes_together
 
