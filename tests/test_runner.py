@@ -74,7 +74,7 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     out = run_script([str(ckpt), str(tmp_path / "m.npz")])
     assert out.returncode == 0, out.stderr[-2000:]
     resumed = int(out.stdout.split("resumed")[1])
-    assert 0 < resumed < 30, out.stdout
+    assert 0 < resumed < SPEC["num_updates"], out.stdout
     got = load(tmp_path / "m.npz")
     assert got.keys() == uninterrupted.keys()
     for k in got:
@@ -140,7 +140,7 @@ def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_
     assert a.metrics.keys() == uninterrupted.keys()
     for k in a.metrics:
         np.testing.assert_array_equal(a.metrics[k], uninterrupted[k], err_msg=k)
-    assert b.metrics["return"].shape == (2, 1, 30, 1)
+    assert b.metrics["return"].shape == (2, 1, SPEC["num_updates"], 1)
 
 
 def test_should_stop_ends_a_sweep_after_a_checkpointed_chunk(tmp_path):
