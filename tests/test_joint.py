@@ -160,3 +160,22 @@ def test_fig3_first_trains_fig2s_whole_program_so_fig2_trains_nothing(tmp_path, 
     fig2 = ta.train_all("fig2", True, **kw)
     assert all(r.resumed_from == 2 for r in fig2.values()), "Fig. 2 must load Fig. 3's program"
     assert_same(fig3[("htron", "goal")], fig2[("htron", "goal")])
+
+
+def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(monkeypatch):
+    """The longest program first, so two at once stay busy to the end; ties keep the given order."""
+    from experiments.sweeps import joint, thread_pool
+
+    started = []
+
+    def fake_run_in_threads(tasks, jobs):
+        started.extend(t.name for t in tasks)
+        return [t.name for t in tasks]
+
+    monkeypatch.setattr(thread_pool, "run_in_threads", fake_run_in_threads)
+    programs = {"short": specs(num_updates=3, methods=("htron",)),
+                "tie": specs(num_updates=3, methods=("reinforce",)),
+                "long": specs(num_updates=30, methods=("htron", "ppo"))}
+    results = joint.run_joint_programs(programs, None, 2)
+    assert started == ["long", "short", "tie"]
+    assert results == {"short": "short", "tie": "tie", "long": "long"}

@@ -83,7 +83,8 @@ def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str
 
 def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int) -> dict:
     """{name: [SweepResult, ...]} of {name: specs}: each group trained (or resumed) as one joint
-    program, `jobs` at a time under one tqdm bar counting training episodes."""
+    program, `jobs` at a time under one tqdm bar counting training episodes, the most training
+    episodes first (ties in the given order), so that two run side by side to the end."""
     from experiments.sweeps.thread_pool import run_in_threads
     from htron_jax.train import make_config
 
@@ -91,7 +92,10 @@ def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int)
         return sum(len(s.runs()) * make_config(s.method, **dict(s.algo_overrides)).episodes_per_update for s in specs)
 
     tasks = [joint_task(name, specs, checkpoint_dir, episodes_per_update(specs)) for name, specs in programs.items()]
-    return dict(zip(programs, run_in_threads(tasks, jobs)))
+    order = sorted(range(len(tasks)), key=lambda i: -tasks[i].num_updates * tasks[i].episodes_per_update)
+    done = run_in_threads([tasks[i] for i in order], jobs)
+    names = list(programs)
+    return {names[i]: result for i, result in zip(order, done)}
 
 
 def joint_program(specs: Sequence[RunSpec], physics_threads=None):

@@ -38,9 +38,7 @@ def main(argv=None):
         sys.exit(f"python -m experiments.verdict: {e}")
     folder = output_folder(args, "verdict")
     size = c.QUICK if args.quick else c.FULL
-    # the longest program first (the budget cell: 10x the episodes), so two run side by side to the end
-    longest_first = sorted(cells, key=lambda cell: -cell.specs[0].num_updates * len(cell.specs))
-    results = run_joint_programs({cell.name: cell.specs for cell in longest_first}, checkpoint_dir(), args.jobs)
+    results = run_joint_programs({cell.name: cell.specs for cell in cells}, checkpoint_dir(), args.jobs)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
