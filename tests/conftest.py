@@ -12,21 +12,38 @@ import envs
 
 
 class CompiledEnv:
-    """An env with a jitted scan rollout of given actions (one MJX compile per env config)."""
+    """An env with a jitted reset and a jitted scan of given actions from a state (one MJX compile
+    of each per env config and action count): `rollout` runs one from a reset, and a longer run
+    continues `steps` chunk by chunk on the same compiled program."""
 
     def __init__(self, env):
         self.env = env
 
-        def rollout(rng, actions):
-            state = env.reset(rng)
-
+        def steps(state, actions):
             def body(s, a):
                 s = env.step(s, a)
                 return s, s
 
             return jax.lax.scan(body, state, actions)
 
-        self.rollout = jax.jit(rollout)
+        self.reset = jax.jit(env.reset)
+        self.steps = jax.jit(steps)
+
+    def rollout(self, rng, actions):
+        """(final state, states after each action) from reset(rng)."""
+        return self.steps(self.reset(rng), actions)
+
+    def qpos_path(self, rng, actions, chunk):
+        """qpos (T + 1, nq) from reset(rng), the reset pose first, stepping `chunk` actions at a time
+        (len(actions) must be a multiple of it: each scan is the same compiled program)."""
+        if len(actions) % chunk:
+            raise ValueError(f"{len(actions)} actions are not a whole number of {chunk}-step scans")
+        state = self.reset(rng)
+        path = [state.pipeline_state.qpos[None]]
+        for i in range(0, len(actions), chunk):
+            state, traj = self.steps(state, actions[i:i + chunk])
+            path.append(traj.pipeline_state.qpos)
+        return jnp.concatenate(path)
 
 
 @pytest.fixture(scope="session")

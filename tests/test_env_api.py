@@ -1,4 +1,5 @@
-"""API conformance of every registered env (MJX backend, the default): jit, vmap, shapes, no NaN."""
+"""API conformance of every registered env (C engine fast, MJX slow; the MJX goal env in test_mjx_goal.py): jit,
+vmap, shapes, no NaN."""
 
 from __future__ import annotations
 
@@ -10,61 +11,21 @@ import pytest
 
 import envs
 import envs.terrain
+from env_helpers import CONTRACT_STEPS, check_env_contract
 
-EPISODE = 12
+EPISODE = CONTRACT_STEPS
 
-
-def leaf_types(tree):
-    return jax.tree.map(lambda x: (x.dtype, x.shape, getattr(x, "weak_type", False)), tree)
-
-
-# Every registered env on its default engine (MJX) is the slow check; the fast one compiles MJX
-# once (goal) and the other scenes on C: their lidar and terrain code is the engines' shared JAX.
-ENGINE_CASES = [pytest.param(name, backend, marks=[pytest.mark.slow] if (backend == "mjx") != (name == "htron_goal") else [])
-                for name in sorted(envs.ENV_NAMES) for backend in ("mjx", "c")]
+# Every registered env on the C engine is the fast check; on its default engine (MJX) the slow
+# one, but for the goal env, whose fast MJX check is tests/test_mjx_goal.py's (one MJX compile
+# for the contract and the engines' agreement). Lidar and terrain code is the engines' shared JAX.
+ENGINE_CASES = [pytest.param(name, backend, marks=[pytest.mark.slow] if backend == "mjx" else [])
+                for name in sorted(envs.ENV_NAMES) for backend in ("mjx", "c") if (name, backend) != ("htron_goal", "mjx")]
 
 
 @pytest.mark.parametrize("name, backend", ENGINE_CASES)
 def test_registered_env_runs_jitted_and_vmapped(compiled_env, name, backend):
     ce = compiled_env(name, episode_length=EPISODE, **({} if backend == "mjx" else {"backend": backend}))
-    assert ce.env.config.backend == backend  # mjx: what envs.make gives by default
-    env = ce.env
-    assert env.action_size == 2
-    expected_obs = {"htron_goal": 4, "htron_obstacles": 4 + 720, "htron_terrain": 6}[name]
-    assert env.observation_size == expected_obs
-
-    # Actions include NaN, inf and huge Cauchy-like samples: the state must stay finite.
-    raw = jnp.array([[1.0, 0.2], [jnp.nan, 0.5], [jnp.inf, -jnp.inf], [1e30, -1e30]] * 3, jnp.float32)
-    final, traj = ce.rollout(jax.random.PRNGKey(1), raw[:EPISODE])
-    assert traj.obs.shape == (EPISODE, expected_obs)
-    for leaf in jax.tree.leaves((traj.obs, traj.reward, traj.metrics, traj.pipeline_state.qpos)):
-        assert np.all(np.isfinite(np.asarray(leaf))), name
-    # The time limit is the wrapper's (tests/test_brax_wrappers.py): alone, the env runs on.
-    np.testing.assert_array_equal(np.asarray(traj.done), 0.0)
-    assert int(final.info["step"]) == EPISODE
-    # The applied command (the observation's previous action): NaN -> 0, +-inf and huge -> +-1.
-    applied = np.clip(np.nan_to_num(np.asarray(raw[:EPISODE]), nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0)
-    np.testing.assert_array_equal(np.asarray(traj.info["prev_action"]), applied)
-
-    # reset and step return identical pytree types (dtype, shape, weak type): jit(step) then
-    # compiles once and scan carries work. eval_shape traces without compiling.
-    s0 = jax.eval_shape(env.reset, jax.random.PRNGKey(2))
-    s1 = jax.eval_shape(env.step, s0, jax.ShapeDtypeStruct((2,), jnp.float32))
-    assert jax.tree.structure(s0) == jax.tree.structure(s1)
-    assert leaf_types(s0) == leaf_types(s1)
-
-    # vmap over episodes.
-    batched = jax.eval_shape(jax.vmap(env.reset), jax.random.split(jax.random.PRNGKey(3), 2))
-    assert batched.obs.shape == (2, expected_obs)
-
-    # Exactly the scenario's reward terms are reported, they add up to the reward, and the
-    # heading term is Eq. (3)'s indicator of the observed alpha_goal (obs[1]).
-    terms = {k: v for k, v in traj.metrics.items() if k.startswith("reward/")}
-    extra = {"htron_goal": set(), "htron_obstacles": {"reward/obs"}, "htron_terrain": {"reward/stable"}}[name]
-    assert set(terms) == {"reward/heading", "reward/dist"} | extra
-    np.testing.assert_allclose(sum(terms.values()), traj.reward, rtol=1e-5, atol=1e-5)
-    heading = (np.abs(np.asarray(traj.obs)[:, 1]) <= np.pi / 4).astype(np.float32)
-    np.testing.assert_array_equal(np.asarray(terms["reward/heading"]), heading)
+    check_env_contract(ce, name, backend, EPISODE)
 
 
 def test_same_seed_same_trajectory_across_separately_built_envs():

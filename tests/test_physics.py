@@ -10,12 +10,11 @@ import numpy as np
 import pytest
 
 import envs
-from env_helpers import GRID, env_on, ramp
+from env_helpers import GRID, SEQUENCE, env_on, ramp
 from envs import drive, layout, robot
 from envs.geometry import quat_from_roll_pitch_yaw, roll_pitch_yaw
 from experiments.bench import physics_checks as pc
 
-SEQUENCE = [(0.0, 0.8, 1.0), (1.0, 0.0, 2.0), (0.6, 0.5, 2.0), (0.0, 0.0, 1.5)]  # spin, drive, arc, stop: 6.5 s
 
 
 def run(env, segments_per_row, keys=(0,)):
@@ -90,19 +89,11 @@ def _agreement(name, keys, preset="literal"):
     return pc.end_point_gap(q["mjx"], q["c"]), pc.yaw_change_gap_pct(q["mjx"], q["c"]), q
 
 
-def test_mjx_and_c_agree_on_the_goal_scene_hills():
-    """Issue 16 point 1 (fast subset): spin, drive, arc, stop from the default start, over the
-    goal scene's hills, end within 0.15 m and 5 % of yaw change in the two engines (one MJX
-    compile; the calibrated layouts are the slow test below)."""
-    gap, yaw_gap, q = _agreement("htron_goal", [0])
-    assert np.all(gap <= 0.15) and np.all(yaw_gap <= 5.0), (gap, yaw_gap)
-    assert pc.path_length(q["c"])[0] > 3.0  # it did drive
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["htron_goal", "htron_obstacles", "htron_terrain"])
 def test_mjx_and_c_agree_on_every_scene(name):
-    """Point 1 in full: default start and 4 calibrated layouts per scene."""
+    """Point 1 in full: default start and 4 calibrated layouts per scene (the goal scene's default
+    start is also the fast check, tests/test_mjx_goal.py)."""
     gap, yaw_gap, _ = _agreement(name, [0])
     gap2, yaw_gap2, _ = _agreement(name, [1, 2, 3, 4], preset="calibrated")
     assert np.all(np.concatenate([gap, gap2]) <= 0.15) and np.all(np.concatenate([yaw_gap, yaw_gap2]) <= 5.0)

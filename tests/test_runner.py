@@ -71,11 +71,13 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
     assert not (tmp_path / "m.npz").exists()
     # No temp files or half-written checkpoints left behind are ever read: the checkpoint is complete.
-    out = run_script([str(ckpt), str(tmp_path / "m.npz")])
-    assert out.returncode == 0, out.stderr[-2000:]
-    resumed = int(out.stdout.split("resumed")[1])
-    assert 0 < resumed < SPEC["num_updates"], out.stdout
-    got = load(tmp_path / "m.npz")
+    # Resumed here (the killed process's checkpoint, this process's compiled program): the first
+    # chunks' numbers come from the killed process, the rest from this one, and all must match.
+    from experiments.sweeps.runner import RunSpec, run_sweep
+
+    result = run_sweep(RunSpec(**SPEC), checkpoint_dir=str(ckpt))
+    assert 0 < result.resumed_from < SPEC["num_updates"]
+    got = {k: np.asarray(v) for k, v in result.metrics.items()}
     assert got.keys() == uninterrupted.keys()
     for k in got:
         np.testing.assert_array_equal(got[k], uninterrupted[k], err_msg=k)
@@ -141,6 +143,24 @@ def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_
     for k in a.metrics:
         np.testing.assert_array_equal(a.metrics[k], uninterrupted[k], err_msg=k)
     assert b.metrics["return"].shape == (2, 1, SPEC["num_updates"], 1)
+
+
+def test_a_spec_trained_again_in_the_process_reuses_its_compiled_program(uninterrupted):
+    """runner.cached_program: the second run_sweep of SPEC here builds (traces, compiles) nothing,
+    gives the same numbers, and runs with the physics threads it is given, then a fresh build's."""
+    from experiments.sweeps import runner
+
+    spec = runner.RunSpec(**SPEC)
+    before = runner._kept.cache_info()
+    again = runner.run_sweep(spec, physics_threads=1)
+    after = runner._kept.cache_info()
+    assert (after.misses, after.hits) == (before.misses, before.hits + 1)
+    for k in uninterrupted:
+        np.testing.assert_array_equal(again.metrics[k], uninterrupted[k], err_msg=k)
+    _, env, fresh_threads = runner._kept(runner.sweep_program, spec)
+    assert env.physics.nthread == 1
+    runner.run_sweep(spec)
+    assert env.physics.nthread == fresh_threads == runner.build_env(spec).physics.nthread
 
 
 def test_should_stop_ends_a_sweep_after_a_checkpointed_chunk(tmp_path):

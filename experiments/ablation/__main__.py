@@ -16,15 +16,14 @@ import os
 import sys
 import time
 
+from experiments.common.cli import experiment_cli
+
 TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
 
 
-def parse_args(argv=None):
-    from experiments.common.cli import experiment_parser
-
-    return experiment_parser("python -m experiments.ablation", __doc__, "ablation",
-                             "2 seeds, 100 episodes read at 10/30/100: a smoke test").parse_args(argv)
+parse_args = experiment_cli("python -m experiments.ablation",
+                            __doc__, "ablation", "2 seeds, 100 episodes read at 10/30/100: a smoke test")
 
 
 def main(argv=None):

@@ -25,5 +25,14 @@ def experiment_parser(prog: str, description: str, target: str, quick_help: str)
     return p
 
 
+def experiment_cli(prog: str, description: str, target: str, quick_help: str):
+    """The `parse_args(argv=None)` of a training experiment's CLI (experiment_parser's flags)."""
+
+    def parse_args(argv=None):
+        return experiment_parser(prog, description, target, quick_help).parse_args(argv)
+
+    return parse_args
+
+
 def output_folder(args, target: str) -> str:
     return args.out or os.path.join("results", *(["quick"] if args.quick else []), target)

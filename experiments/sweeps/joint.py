@@ -17,9 +17,9 @@ from typing import Callable, Optional, Sequence
 
 import jax
 
-from experiments.sweeps.runner import (Program, RunSpec, SweepResult, batch_inputs, build, build_env, by_runs, check_float_grid,
-                                checkpoint_path, env_steps_per_update, set_physics_threads, train_in_chunks,
-                                trainer_factory)
+from experiments.sweeps.runner import (Program, RunSpec, SweepResult, batch_inputs, build, build_env, by_runs,
+                                       cached_program, check_float_grid, checkpoint_path, env_steps_per_update,
+                                       set_physics_threads, train_in_chunks, trainer_factory)
 from htron_jax.train import run_together
 
 # What the specs of one joint program share: the env, the run batch and the chunking. Only the
@@ -61,7 +61,7 @@ def run_joint_sweep(specs: Sequence[RunSpec], checkpoint_dir: Optional[str] = No
     `env_steps` the spec's own.
     """
     specs = check_joint(specs)
-    program, steps = joint_program(specs, physics_threads)
+    program, steps = cached_program(joint_program, tuple(specs), physics_threads)
     state, metrics, wall_s, resumed = train_in_chunks(
         program, specs[0].num_updates, specs[0].chunk_updates, checkpoint_path(checkpoint_dir, joint_key(specs)),
         progress, stop_after_chunks, should_stop, physics_threads)

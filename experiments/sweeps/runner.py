@@ -226,7 +226,7 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
     its own compiled program and gives the numbers it gives alone.
     """
     spec.validate()
-    program = sweep_program(spec, physics_threads)
+    program = cached_program(sweep_program, spec, physics_threads)
     state, metrics, wall_s, resumed = train_in_chunks(
         program, spec.num_updates, spec.chunk_updates, checkpoint_path(checkpoint_dir, spec.key()), progress,
         stop_after_chunks, should_stop, physics_threads)
@@ -262,6 +262,28 @@ def sweep_program(spec: RunSpec, physics_threads=None) -> Program:
     steps_per_update = env_steps_per_update(config, trainer.episode_length) * len(spec.runs())
     return Program(f"{spec.method}/{spec.scenario}", state, lambda state, num: chunk_fn(num)(state, floats),
                    steps_per_update, sharding, env)
+
+
+# A spec trained again in the same process (a resume after a stop, Fig. 3 loading Fig. 2's
+# finished program, a test comparing two runs) reuses its compiled program: tracing and
+# compiling cost more than a small sweep's training. Bounded: a long study holds at most this many.
+PROGRAMS_KEPT = 8
+
+
+def cached_program(build_program, specs, physics_threads=None):
+    """`build_program(specs)` (a RunSpec, or a tuple of them), compiled once per process and kept
+    (the last PROGRAMS_KEPT); its C physics threads set to `physics_threads`, or when None back to
+    the count a fresh build has, so a reused program runs as a new one would."""
+    built, env, fresh_threads = _kept(build_program, specs)
+    set_physics_threads(env, fresh_threads if physics_threads is None else physics_threads)
+    return built
+
+
+@functools.lru_cache(maxsize=PROGRAMS_KEPT)
+def _kept(build_program, specs):
+    built = build_program(specs)
+    env = (built if isinstance(built, Program) else built[0]).env
+    return built, env, getattr(getattr(env, "physics", None), "nthread", None)
 
 
 def checkpoint_path(checkpoint_dir: Optional[str], key: str) -> Optional[str]:

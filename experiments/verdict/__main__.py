@@ -14,12 +14,11 @@ import os
 import sys
 import time
 
+from experiments.common.cli import experiment_cli
 
-def parse_args(argv=None):
-    from experiments.common.cli import experiment_parser
 
-    return experiment_parser("python -m experiments.verdict", __doc__, "verdict",
-                             "2 seeds, 4-episode cells (budget 40): a smoke test").parse_args(argv)
+parse_args = experiment_cli("python -m experiments.verdict",
+                            __doc__, "verdict", "2 seeds, 4-episode cells (budget 40): a smoke test")
 
 
 def main(argv=None):
