@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 import subprocess
 
+import pytest
+
 from experiments.common import provenance
 
 REPO = provenance.REPO_ROOT
@@ -72,3 +74,21 @@ def test_dirty_means_uncommitted_code_under_the_code_folders(tmp_path, monkeypat
     (tmp_path / "htron_jax" / "new.py").unlink()
     (tmp_path / "envs" / "a.py").write_text("x = 2\n")  # tracked code changed: dirty
     assert provenance.git_commit() == commit + "-dirty"
+
+
+def test_a_smoke_test_compiles_as_make_test_and_its_manifest_says_so(monkeypatch):
+    """--quick appends QUICK_XLA_FLAGS to the user's XLA_FLAGS, only before JAX's backend starts
+    (after, the flags would silently not apply); a manifest records the flags in force."""
+    from jax._src import xla_bridge
+
+    from experiments.common import cli
+
+    monkeypatch.setenv("XLA_FLAGS", "--xla_mine=1")
+    monkeypatch.setattr(xla_bridge, "backends_are_initialized", lambda: False)
+    assert cli.compile_for_a_smoke_test() == "--xla_mine=1 " + cli.QUICK_XLA_FLAGS == os.environ["XLA_FLAGS"]
+    assert provenance.manifest(config={}, seeds=[0], wall_time_s=0.0)["xla_flags"] == os.environ["XLA_FLAGS"]
+    monkeypatch.setattr(xla_bridge, "backends_are_initialized", lambda: True)
+    with pytest.raises(RuntimeError, match="already started"):
+        cli.compile_for_a_smoke_test()
+    monkeypatch.delenv("XLA_FLAGS")
+    assert "xla_flags" not in provenance.manifest(config={}, seeds=[0], wall_time_s=0.0)

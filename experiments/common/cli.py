@@ -34,5 +34,22 @@ def experiment_cli(prog: str, description: str, target: str, quick_help: str):
     return parse_args
 
 
+# A --quick run is a smoke test of the pipeline and compile-bound: it compiles as `make test`
+# does (the Makefile's TEST_XLA_FLAGS, README "Tests"): XLA's backend optimisation off, one LLVM
+# module per program. Its numbers are not the full run's (results/quick/ is never committed).
+QUICK_XLA_FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_parallel_codegen_split_count=1"
+
+
+def compile_for_a_smoke_test() -> str:
+    """Append QUICK_XLA_FLAGS to XLA_FLAGS, which JAX reads when it starts its backend (so this
+    must run before anything computes); returns the flags in force, for the manifest."""
+    from jax._src import xla_bridge
+
+    if xla_bridge.backends_are_initialized():
+        raise RuntimeError("compile_for_a_smoke_test: JAX's backend already started; XLA_FLAGS would not apply")
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAGS}".strip()
+    return os.environ["XLA_FLAGS"]
+
+
 def output_folder(args, target: str) -> str:
     return args.out or os.path.join("results", *(["quick"] if args.quick else []), target)

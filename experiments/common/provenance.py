@@ -189,5 +189,7 @@ def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
         "packages": package_versions(),
         "device": device_description() if device is None else device,
         "wall_time_s": round(wall_time_s, 2),
+        # XLA's flags can change what a program computes (README, Tests): recorded when set
+        **({"xla_flags": os.environ["XLA_FLAGS"]} if os.environ.get("XLA_FLAGS") else {}),
         **extra,
     })

@@ -40,6 +40,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    if args.quick:
+        from experiments.common.cli import compile_for_a_smoke_test
+
+        compile_for_a_smoke_test()
     if args.target in ("fig2", "fig3", "budget"):
         from experiments.paper.fig2_fig3 import figure_curves
 
