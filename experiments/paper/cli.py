@@ -18,15 +18,21 @@ from __future__ import annotations
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 
 import argparse
+import sys
 
 TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--quick" in argv:  # before experiments.paper.settings, whose import starts JAX's backend
+        from experiments.common.cli import compile_for_a_smoke_test
+
+        compile_for_a_smoke_test()
     from experiments.paper.settings import DEFAULT_PRESET, PRESETS
     from experiments.paper.train_all import default_jobs
 
-    parser = argparse.ArgumentParser(prog="python -m experiments.paper", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m experiments.paper", description=__doc__, allow_abbrev=False,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("target", choices=TARGETS)
     parser.add_argument("--quick", action="store_true",
@@ -40,10 +46,6 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
-    if args.quick:
-        from experiments.common.cli import compile_for_a_smoke_test
-
-        compile_for_a_smoke_test()
     if args.target in ("fig2", "fig3", "budget"):
         from experiments.paper.fig2_fig3 import figure_curves
 
