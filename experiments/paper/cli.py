@@ -36,7 +36,7 @@ def main(argv=None):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("target", choices=TARGETS)
     parser.add_argument("--quick", action="store_true",
-                        help="2 seeds x 15 episodes per run, compiled as make test compiles (fig2: 78 s from "
+                        help="2 seeds x 15 episodes per run, compiled as make test compiles (fig2: 71-78 s from "
                              "scratch on 2 cores): a first look, not the paper's setup")
     parser.add_argument("--jobs", type=int, default=None,
                         help=f"joint training programs (one per scenario and sigma) run at once (default {default_jobs()}); "
