@@ -21,7 +21,8 @@ $(STAMP): pyproject.toml
 # off: it halves most compiles and the suite compares numbers only within itself, never with
 # results made at full optimisation (README, Tests). Each program is code-generated as one LLVM
 # module (split count 1): the default splits it for a parallel codegen that two workers on two
-# cores cannot use (~10 % of the suite). test-all compiles as users do.
+# cores cannot use (~10 % of the suite). test-all compiles as users do. A --quick run of
+# experiments.paper compiles the same way (experiments/common/cli.py's QUICK_XLA_FLAGS; a test checks they agree).
 TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0 --xla_cpu_parallel_codegen_split_count=1)
 test: $(STAMP)
 	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests

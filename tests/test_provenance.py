@@ -92,3 +92,7 @@ def test_a_smoke_test_compiles_as_make_test_and_its_manifest_says_so(monkeypatch
         cli.compile_for_a_smoke_test()
     monkeypatch.delenv("XLA_FLAGS")
     assert "xla_flags" not in provenance.manifest(config={}, seeds=[0], wall_time_s=0.0)
+    # ... and they are the flags `make test` compiles with (the Makefile cannot import them)
+    with open(os.path.join(REPO, "Makefile")) as f:
+        line = next(x for x in f if x.startswith("TEST_XLA_FLAGS"))
+    assert line.split("$(XLA_FLAGS)")[1].strip().rstrip(")").strip() == cli.QUICK_XLA_FLAGS
