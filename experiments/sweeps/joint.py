@@ -19,7 +19,7 @@ import jax
 
 from experiments.sweeps.runner import (Program, RunSpec, SweepResult, batch_inputs, build, build_env, by_runs,
                                        cached_program, check_float_grid, checkpoint_path, env_steps_per_update,
-                                       set_physics_threads, train_in_chunks, trainer_factory)
+                                       train_in_chunks, trainer_factory)
 from htron_jax.train import run_together
 
 # What the specs of one joint program share: the env, the run batch and the chunking. Only the
@@ -98,12 +98,11 @@ def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int)
     return {names[i]: result for i, result in zip(order, done)}
 
 
-def joint_program(specs: Sequence[RunSpec], physics_threads=None):
+def joint_program(specs: Sequence[RunSpec]):
     """(Program, env steps per update of each spec) of check_joint-ed `specs`; the train state
     and metrics are dicts by spec key."""
     first = specs[0]
     env = build_env(first)
-    set_physics_threads(env, physics_threads)
     built = [build(spec, env)[1:] for spec in specs]  # (config, trainer) each, on the shared env
     for spec, (config, _) in zip(specs, built):
         check_float_grid(config, spec.float_grid)

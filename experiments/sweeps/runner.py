@@ -246,11 +246,10 @@ class Program(NamedTuple):
     env: Any  # the env it steps (e.g. to set its physics threads between calls)
 
 
-def sweep_program(spec: RunSpec, physics_threads=None) -> Program:
+def sweep_program(spec: RunSpec) -> Program:
     """run_sweep's program: every (seed, sigma, *float values) of `spec`, vmapped."""
     env, config, trainer = build(spec)
     check_float_grid(config, spec.float_grid)
-    set_physics_threads(env, physics_threads)
     rngs, sigmas, floats, sharding = batch_inputs(spec)
     trainer_for = trainer_factory(env, config, trainer)
     state = jax.jit(jax.vmap(lambda rng, sigma, values: trainer_for(values).init(rng, sigma)))(rngs, sigmas, floats)
