@@ -27,6 +27,7 @@ from flax import serialization
 
 import envs
 from experiments.common.provenance import atomic_write_bytes
+from experiments.sweeps.fingerprint import tree_fingerprint
 from htron_jax.train import make_config, make_trainer
 
 
@@ -89,16 +90,7 @@ class RunSpec:
 
 @functools.lru_cache(maxsize=None)
 def code_fingerprint() -> str:
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    digest = hashlib.sha256()
-    for package in ("envs", "htron_jax"):
-        for folder, dirs, files in os.walk(os.path.join(root, package)):  # top-down: prune in place
-            dirs[:] = sorted(d for d in dirs if d not in ("planners", "__pycache__"))
-            for name in sorted(files):
-                if name.endswith((".py", ".xml")):
-                    with open(os.path.join(folder, name), "rb") as f:
-                        digest.update(os.path.relpath(os.path.join(folder, name), root).encode() + f.read())
-    return digest.hexdigest()[:16]
+    return tree_fingerprint(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 
 # ---- the one place that knows how the algorithm config names its episode sizes -------------
