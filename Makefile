@@ -30,7 +30,8 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(VPY) -m pytest -q tests
 
-# Any grid of methods x scenarios x seeds x sigmas x config fields, e.g.
+# Any grid of methods x scenarios x seeds x sigmas x config fields; defaults: the calibrated preset
+# (its env options and tuned learning rates, as reproduce-*), the C backend, seeds 0-5. E.g.
 #   make sweep ARGS="--methods htron reinforce --seeds 0-19 --algo learning_rate=1e-3,1e-2"
 # (tuple values: ARGS="--env 'goal_xy=8,4;0,0'" or with '/' instead of ';')
 sweep: $(STAMP)

@@ -19,7 +19,7 @@ from experiments.sweeps import grid as g
 from experiments.sweeps import cli as sweep, programs
 from experiments.sweeps.runner import RunSpec, code_fingerprint, run_sweep
 
-ARGV = ["--methods", "htron", "--scenarios", "goal", "--seeds", "0-1", "--sigmas", "0.25",
+ARGV = ["--methods", "htron", "--scenarios", "goal", "--preset", "literal", "--seeds", "0-1", "--sigmas", "0.25",
         "--algo", "learning_rate=1e-3,1e-2", "hidden_sizes=8",
         "--env", "episode_length=20", "start_xy=5,4", "start_yaw=0", "--updates", "4", "--chunk", "2", "--jobs", "1"]
 
@@ -64,7 +64,7 @@ def test_values_parse_to_the_field_types():
 
 
 def test_float_axes_are_vmapped_and_static_axes_make_cells():
-    cells = cells_of(["--methods", "htron", "ppo", "--seeds", "0-2", "--sigmas", "0.25,0.5",
+    cells = cells_of(["--methods", "htron", "ppo", "--preset", "literal", "--seeds", "0-2", "--sigmas", "0.25,0.5",
                       "--algo", "learning_rate=1e-3,1e-2", "clip_eps=0.1,0.2", "hidden_sizes=8;8,8",
                       "--env", "episode_length=20,40"])
     assert len(cells) == 8  # 2 methods x 2 hidden_sizes x 2 episode lengths; floats are vmapped
@@ -76,7 +76,32 @@ def test_float_axes_are_vmapped_and_static_axes_make_cells():
     assert dict(htron.env_overrides) == {"backend": "c", "episode_length": 20}
     assert cells[1].label == "htron/goal/hidden_sizes=8/episode_length=40"
     grid = sweep.parse_grid(sweep.parser().parse_args(["--seeds", "0-19", "--env", "goal_xy=8,4;0,0"]))
-    assert sweep.default_out(grid) == "results/sweeps/htron_goal_s0-19_sig0.25_u120_goal_xy=8_4+0_0"
+    assert sweep.default_out(grid) == "results/sweeps/htron_goal_calibrated_s0-19_sig0.25_u120_goal_xy=8_4+0_0"
+
+
+def test_the_default_preset_is_the_reproductions_with_both_halves():
+    """With no --preset a sweep trains exactly what `make reproduce-fig2` trains (same spec, same
+    checkpoint key): the calibrated env options and each method's tuned learning rate."""
+    from experiments.paper import settings as paper
+
+    grid = sweep.parse_grid(sweep.parser().parse_args([]))
+    assert grid.preset == paper.DEFAULT_PRESET == "calibrated"
+    for cell in cells_of(["--methods", *paper.METHODS, "--scenarios", *paper.SCENARIOS]):
+        fig2 = paper.run_spec(cell.spec.method, cell.spec.scenario, 0.25, quick=False, preset=paper.DEFAULT_PRESET)
+        assert cell.spec.as_dict() == fig2.as_dict() and cell.spec.key() == fig2.key(), cell.label
+    assert {c.spec.method: dict(c.spec.algo_overrides) for c in cells_of(["--methods", *paper.METHODS])} == \
+        paper.ALGO_PRESETS["calibrated"]
+
+
+def test_explicit_values_win_over_the_preset():
+    (cell,) = cells_of(["--algo", "learning_rate=1e-3,1e-2", "--env", "linear_command=symmetric"])
+    assert cell.spec.algo_overrides == () and cell.spec.float_grid == (("learning_rate", (1e-3, 1e-2)),)
+    env = dict(cell.spec.env_overrides)
+    assert env["linear_command"] == "symmetric" and env["randomize_start_goal"] is True  # the rest of the preset stays
+    (cell,) = cells_of(["--algo", "hidden_sizes=8"])
+    assert dict(cell.spec.algo_overrides) == {"learning_rate": 0.0003333, "hidden_sizes": (8,)}
+    (cell,) = cells_of(["--preset", "literal"])
+    assert cell.spec.algo_overrides == () and dict(cell.spec.env_overrides) == {"backend": "c"}
 
 
 def test_cells_differing_only_in_method_and_static_algo_values_share_one_program():

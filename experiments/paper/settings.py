@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 import envs
+from experiments.common.presets import ALGO_PRESETS, DEFAULT_PRESET, PRESETS, check_preset  # noqa: F401
 from htron_jax.train import METHODS as _METHOD_CONFIGS
 from htron_jax.train import make_config, make_trainer
 
@@ -28,26 +29,14 @@ FULL = dict(seeds=(0, 1, 2, 3, 4, 5), num_updates=120, chunk_updates=10, eval_ep
 QUICK = dict(seeds=(0, 1), num_updates=15, chunk_updates=5, eval_episodes_per_seed=10)
 ROOT = "results"
 
-# Presets (envs/presets.py): the env side per scenario, and here the algorithm side per method
-# (the study's tuned learning rates, results/study/tuning.md). `make reproduce-fig2` runs
-# DEFAULT_PRESET; PRESET=literal (or --preset literal) runs the paper read literally.
-# calibrated: the chosen reading has no algorithm half ("forward + random layouts", re-selected on
-# the robot of issue 16, protocol amendment 7), so only each method's learning rate from the
-# study's tuning (lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105;
-# results/study/tuning.md). tests/test_presets.py checks it against results/study/.
-_TUNED_LR = {"htron": 0.0003333, "reinforce": 0.0003333, "ppo": 0.0009, "trpo": 0.001, "ppo_cauchy": 0.0003,
-             "trpo_cauchy": 0.0003333}
-ALGO_PRESETS = {
-    "literal": {},
-    "calibrated": {m: {"learning_rate": lr} for m, lr in _TUNED_LR.items()},
-}
-PRESETS = tuple(p for p in envs.PRESETS if p in ALGO_PRESETS)  # both halves defined
-DEFAULT_PRESET = "calibrated"
+# Presets: the env half per scenario (envs/presets.py) and the algorithm half per method
+# (experiments/common/presets.py). `make reproduce-fig2` runs DEFAULT_PRESET ("calibrated");
+# PRESET=literal (or --preset literal) runs the paper read literally.
 
 
 # The curve figures: which scenarios each trains, and its budget as a multiple of the paper's.
-# "budget" is not in the paper: Fig. 2's goal-reaching runs with 10x the episodes (the issue's
-# budget axis; protocol amendment 5), to see who learns the task when given the time.
+# "budget" is not in the paper: Fig. 2's goal-reaching runs with 10x the episodes (the budget
+# axis of protocol amendment 5), to see who learns the task when given the time.
 FIGURES = {"fig2": (SCENARIOS, 1), "fig3": (SCENARIOS, 1), "budget": (("goal",), 10)}
 
 
@@ -69,12 +58,6 @@ def checkpoint_dir():
 def sigma_for(method: str, figure: str) -> float:
     """Fig. 2: sigma 0.25 for every method; Fig. 3: sigma 0.5 for the Gaussian baselines."""
     return 0.5 if (figure == "fig3" and method in GAUSSIAN) else 0.25
-
-
-def check_preset(preset):
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
-    return preset
 
 
 def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1):

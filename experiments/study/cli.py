@@ -45,8 +45,8 @@ def stage_learning(quick, jobs=None):
             print(f"== reading: {label} (complete; its manifest names the commit that made it)", flush=True)
             continue
         trained.append(label)
-        argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", s["seeds"], "--sigmas", "0.25",
-                "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
+        argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", s["seeds"],
+                "--sigmas", "0.25", "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
         argvs.append(argv + (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else []))
     if argvs:
         print(f"== readings: {', '.join(trained)}", flush=True)
@@ -130,7 +130,8 @@ def stage_learnability(quick, jobs=None):
                 print(f"== R3 on reading: {label} (complete; its manifest names the commit that made it)")
                 loaded.append(label)
                 continue
-            argvs.append(["--methods", "ppo", "--scenarios", "goal", "--seeds", s["learn_seeds"], "--sigmas", "0.25",
+            argvs.append(["--methods", "ppo", "--scenarios", "goal", "--preset", "literal", "--seeds", s["learn_seeds"],
+                          "--sigmas", "0.25",
                           "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
                           "--eval-episodes", str(s["eval_episodes"]), "--out", learnability_folder(s["root"], label)]
                          + (["--env", *env_args] if env_args else []))

@@ -59,7 +59,8 @@ def stage_tune(settings, reading, jobs=None):
     argvs = []
     for grid, methods in by_grid.items():
         out = os.path.join(root, "tuning", slug(label), "lr_" + "_".join(f"{lr:g}" for lr in grid))
-        argv = ["--methods", *methods, "--scenarios", "goal", "--seeds", settings["seeds"], "--sigmas", "0.25",
+        argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", settings["seeds"],
+                "--sigmas", "0.25",
                 "--updates", str(settings["updates"]), "--out", out,
                 "--algo", "learning_rate=" + ",".join(map(str, grid)), *algo_args]
         argvs.append(argv + (["--env", *env_args] if env_args else []))

@@ -4,9 +4,11 @@
         --sigmas 0.1 0.25 0.5 --algo learning_rate=1e-3,3e-3,1e-2 grad_clip=1 --updates 120
     python -m experiments.sweeps --methods ppo --env 'goal_xy=8,4;0,0' start_yaw=0,None --seeds 0,3,7
 
-Seeds: ranges and lists (0-19, 0,3,7, 100-105). --algo takes any field of the methods' configs
-(a field only some methods have applies to those), --env any NavConfig field (backend defaults
-to c). A comma list is a grid axis; tuple-valued fields (goal_xy, start_xy, goal_distance_range,
+Seeds: ranges and lists (0-19, 0,3,7, 100-105). --preset (default calibrated, as make
+reproduce-*) sets both halves: its env options and each method's tuned fields (its learning
+rate); --preset literal reads the paper literally. --algo takes any field of the methods'
+configs (a field only some methods have applies to those), --env any NavConfig field (backend
+defaults to c); both win over the preset. A comma list is a grid axis; tuple-valued fields (goal_xy, start_xy, goal_distance_range,
 hidden_sizes) separate values with ';' (quote it) or '/' and components with ','.
 
 Each cell (method, scenario, static values) vmaps seeds x sigmas x every float hyperparameter
@@ -43,7 +45,8 @@ from envs.nav_env import HtronNavEnv
 from experiments.sweeps import grid as g
 from experiments.sweeps.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
                                 episodes_per_update, float_leaves)
-from envs.presets import PRESETS, preset_overrides
+from envs.presets import preset_overrides
+from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides
 from htron_jax.config import check_action_bound
 from htron_jax.train import make_config
 
@@ -74,7 +77,7 @@ class Grid:
     env: tuple
     updates: int
     chunk: int
-    preset: str = "literal"  # env preset (envs/presets.py) under the --env values
+    preset: str = DEFAULT_PRESET  # both halves of it under the --env and --algo values
 
     @property
     def axes(self):
@@ -131,7 +134,10 @@ def make_cells(grid: Grid) -> list:
         for scenario in grid.scenarios:
             for values in itertools.product(*(v for _, v in static + list(grid.env))):
                 fixed = tuple(zip((k for k, _ in static + list(grid.env)), values))
-                algo_over, env_fixed = fixed[:len(static)], fixed[len(static):]
+                explicit = dict(mine)  # an --algo field, axis or not, beats the preset's value
+                preset_algo = tuple((k, v) for k, v in sorted(algo_overrides(grid.preset, method).items())
+                                    if k not in explicit)
+                algo_over, env_fixed = preset_algo + fixed[:len(static)], fixed[len(static):]
                 env_over = {**DEFAULT_ENV, **preset_overrides(grid.preset, scenario), **dict(env_fixed)}
                 spec = RunSpec(method, scenario, grid.seeds, grid.sigmas, grid.updates, grid.chunk,
                                tuple(env_over.items()), algo_over, floats)
@@ -151,7 +157,7 @@ def make_cells(grid: Grid) -> list:
 def default_out(grid: Grid) -> str:
     s = grid.seeds
     seeds = f"{s[0]}-{s[-1]}" if s == tuple(range(s[0], s[-1] + 1)) and len(s) > 1 else "+".join(map(str, s))
-    parts = ["+".join(grid.methods), "+".join(grid.scenarios), f"s{seeds}",
+    parts = ["+".join(grid.methods), "+".join(grid.scenarios), grid.preset, f"s{seeds}",
              "sig" + "+".join(f"{x:g}" for x in grid.sigmas), f"u{grid.updates}",
              *(f"{k}={'+'.join(g.format_value(v) for v in vals)}" for k, vals in grid.algo + grid.env)]
     name = re.sub(r"[^A-Za-z0-9._=+-]", "_", "_".join(parts))
@@ -243,9 +249,9 @@ def parser():
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
     p.add_argument("--algo", nargs="*", default=[], metavar="FIELD=V[,V...]", help="algorithm config fields")
     p.add_argument("--env", nargs="*", default=[], metavar="FIELD=V[,V...]", help="NavConfig fields")
-    p.add_argument("--preset", default="literal",
-                   help=f"env preset the --env values apply on top of: {', '.join(sorted(PRESETS))} (default literal; "
-                        "env side only, algorithm fields stay as --algo sets them)")
+    p.add_argument("--preset", default=DEFAULT_PRESET,
+                   help=f"{' or '.join(sorted(PRESETS))} (default {DEFAULT_PRESET}, as make reproduce-*): its env "
+                        "options and each method's tuned fields, under the --env and --algo values")
     p.add_argument("--updates", type=int, default=120, help="policy updates (= training episodes at 1 per update)")
     p.add_argument("--chunk", type=int, default=10, help="updates between checkpoints (default 10)")
     p.add_argument("--out", default=None, help="results folder (default results/sweeps/<name from the grid>)")
@@ -300,7 +306,7 @@ def write_outputs(command: Command, results, programs, jobs, t0, **extra):
     atomic_write_csv(os.path.join(out, "summary.csv"), rows)
     fmt = {k: [g.format_value(x) for x in v] for k, v in grid.algo + grid.env}
     atomic_write_json(os.path.join(out, "manifest.json"), manifest(
-        config={"methods": grid.methods, "scenarios": grid.scenarios, "sigmas": grid.sigmas,
+        config={"methods": grid.methods, "scenarios": grid.scenarios, "preset": grid.preset, "sigmas": grid.sigmas,
                 "algo_axes": {k: fmt[k] for k, _ in grid.algo}, "env_axes": {k: fmt[k] for k, _ in grid.env},
                 "default_env": DEFAULT_ENV, "num_updates": grid.updates, "chunk_updates": grid.chunk,
                 "jobs": jobs, "eval_episodes": args.eval_episodes, "summary_last_episodes": LAST,
