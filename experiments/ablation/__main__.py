@@ -70,6 +70,9 @@ def main(argv=None):
     if check["identical"] is False:
         print(f"WARNING: the paper variant differs from {check['path']}: {check}", file=sys.stderr)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s", file=sys.stderr)
+    from experiments.common.reproduced import report
+
+    report(folder)
 
 
 if __name__ == "__main__":

@@ -77,6 +77,9 @@ def main(argv=None):
               f"[{c['ever_global_lo']:.2f}, {c['ever_global_hi']:.2f}]  last20_global={c['last_global_rate']:.2f} "
               f"[{c['last_global_rate_lo']:.2f}, {c['last_global_rate_hi']:.2f}]  ever_local={c['ever_local']:.2f}  "
               f"last20_local={c['last_local_rate']:.2f}")
+    from experiments.common.reproduced import report
+
+    report(folder)
 
 
 if __name__ == "__main__":

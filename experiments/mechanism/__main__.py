@@ -99,6 +99,9 @@ def main(argv=None):
               f"[{r['reached_halfway_lo']:.3f}, {r['reached_halfway_hi']:.3f}]  goal={r['reached_goal']:.3f} "
               f"[{r['reached_goal_lo']:.3f}, {r['reached_goal_hi']:.3f}]  at_bound lin={r['at_bound_linear']:.3f} "
               f"ang={r['at_bound_angular']:.3f}")
+    from experiments.common.reproduced import report
+
+    report(folder, manifest="mechanism.json")
 
 
 if __name__ == "__main__":

@@ -63,6 +63,10 @@ def main(argv=None):
         from experiments.paper.fig4 import fig4
 
         fig4(args.quick, args.jobs, args.preset)
+    from experiments.common.reproduced import report
+    from experiments.paper.settings import out_dir
+
+    report(out_dir("fig1", False) if args.target == "fig1" else out_dir(args.target, args.quick, args.preset))
 
 
 if __name__ == "__main__":

@@ -66,6 +66,9 @@ def main(argv=None):
         print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "
               "the budget cell's 1x/3x reads are flagged FAILED in differences.csv", file=sys.stderr)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
+    from experiments.common.reproduced import report
+
+    report(folder)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,113 @@
+"""Did this run reproduce the committed results? Each `make reproduce-*` writes into a tracked
+results/ folder; at the end it compares every output file with the committed one (git HEAD), so
+a user sees at once whether their machine gives our numbers and, if not, where and by how much.
+
+    identical file     "byte-identical to the committed results"
+    CSV that differs   the largest absolute difference, with its file, row and column
+    other file         "differs" with both sizes
+    not committed      "new"
+    the manifest       "manifest rewritten" (it records this run's wall time and commit)
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import subprocess
+
+from experiments.common.provenance import REPO_ROOT
+
+IDENTICAL = "byte-identical to the committed results"
+
+
+def committed_bytes(rel: str, repo: str = REPO_ROOT):
+    """The file `rel` (repo-relative) as committed at HEAD, or None if HEAD has no such file."""
+    try:
+        out = subprocess.run(["git", "show", f"HEAD:{rel}"], cwd=repo, capture_output=True)
+    except OSError:  # no git: nothing to compare with
+        return None
+    return out.stdout if out.returncode == 0 else None
+
+
+def _number(text):
+    try:
+        x = float(text)
+    except ValueError:
+        return None
+    return x if math.isfinite(x) else None
+
+
+def csv_difference(old: bytes, new: bytes) -> str:
+    """Where two CSVs differ: the largest absolute difference of a numeric cell and where it is;
+    a changed header, row count or text cell is named as such."""
+    a = list(csv.reader(io.StringIO(old.decode())))
+    b = list(csv.reader(io.StringIO(new.decode())))
+    if not a or not b or a[0] != b[0]:
+        return f"differs: the columns changed ({a[0] if a else []} committed, {b[0] if b else []} now)"
+    if len(a) != len(b):
+        return f"differs: {len(a) - 1} rows committed, {len(b) - 1} now"
+    header, worst, text = a[0], None, None
+    for row, (ra, rb) in enumerate(zip(a[1:], b[1:]), 1):
+        for col, (x, y) in enumerate(zip(ra, rb)):
+            if x == y:
+                continue
+            nx, ny = _number(x), _number(y)
+            name = header[col] if col < len(header) else str(col)
+            if nx is None or ny is None:
+                text = text or (row, name, x, y)
+            elif worst is None or abs(nx - ny) > worst[0]:
+                worst = (abs(nx - ny), row, name, x, y)
+        if len(ra) != len(rb):
+            text = text or (row, "(row length)", str(len(ra)), str(len(rb)))
+    parts = []
+    if worst is not None:
+        d, row, name, x, y = worst
+        parts.append(f"largest absolute difference {d:.6g} at row {row}, column {name!r} ({x} committed, {y} now)")
+    if text is not None:
+        row, name, x, y = text
+        parts.append(f"first text difference at row {row}, column {name!r} ({x!r} committed, {y!r} now)")
+    return "differs: " + "; ".join(parts) if parts else "differs (same values, other bytes)"
+
+
+def compare_file(path: str, repo: str = REPO_ROOT, is_manifest: bool = False) -> str:
+    """One line: how the file at `path` compares with its committed version."""
+    rel = os.path.relpath(os.path.abspath(path), os.path.abspath(repo))
+    if not os.path.exists(path):
+        return "missing (the manifest lists it; this run did not write it)"
+    if rel.startswith(".."):
+        return "new (outside the repository)"
+    old = committed_bytes(rel, repo)
+    if old is None:
+        return "new (not in the committed results)"
+    with open(path, "rb") as f:
+        new = f.read()
+    if new == old:
+        return IDENTICAL
+    if is_manifest:
+        return "manifest rewritten (it records this run's wall time and commit)"
+    if path.endswith(".csv"):
+        return csv_difference(old, new)
+    return f"differs ({len(old)} bytes committed, {len(new)} now)"
+
+
+def report(folder: str, manifest: str = "manifest.json", repo: str = REPO_ROOT, echo=print) -> dict:
+    """Compare the outputs that `folder/manifest` lists, and the manifest itself, with git HEAD;
+    print one line per file and a verdict. Returns {repo-relative path: line}."""
+    with open(os.path.join(folder, manifest)) as f:
+        outputs = json.load(f).get("outputs", [])
+    # outputs are named relative to the folder (or, by provenance.manifest, to the repository)
+    paths = [o if os.path.isabs(o) or not os.path.exists(os.path.join(folder, o)) and
+             os.path.exists(os.path.join(repo, o)) else os.path.join(folder, o) for o in outputs]
+    lines = {}
+    for path in [*paths, os.path.join(folder, manifest)]:
+        shown = os.path.relpath(os.path.abspath(path), os.path.abspath(repo))
+        lines[shown] = compare_file(path, repo, is_manifest=path.endswith(manifest))
+    data = [v for k, v in lines.items() if not k.endswith(manifest)]
+    same = sum(v == IDENTICAL for v in data)
+    echo(f"Compared with the committed results (git HEAD): {same} of {len(data)} outputs byte-identical")
+    for shown, line in lines.items():
+        echo(f"  {shown}: {line}")
+    return lines
