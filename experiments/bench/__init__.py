@@ -1,3 +1,5 @@
-"""Benchmarks, one CLI each (`python -m experiments.bench.env`, `.train`, `.joint`, `.reproduce`):
-env steps/s per backend, training throughput, joint vs separate programs, the reproduction's
-wall times. Results under results/bench/."""
+"""Benchmarks, one make target each, results under results/: `make bench-env` (env.py: env steps/s
+per backend), `make bench-train` (train.py: training throughput), `make bench-reproduce`
+(reproduce.py: the reproduction's wall times), `make bench-physics` (physics.py: robot models on
+MJX and C) and `make bench-engines` (engines.py: the paper's numbers on either engine). The other
+modules are their parts."""

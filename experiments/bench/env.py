@@ -1,4 +1,4 @@
-"""Env throughput benchmark: MJX vs MuJoCo C, raw physics vs the full env, side by side.
+"""Env throughput benchmark (`make bench-env`): MJX vs MuJoCo C, raw physics vs the full env.
 
 One run measures, for each batch size (default 1, 8, 64, 256, 1024), the kernels of
 experiments/bench/kernels.py: `c_rollout` (MuJoCo's C engine alone, on htron_goal's model),

@@ -1,4 +1,4 @@
-"""What bench_env measures, one kernel per kind; runs inside a worker subprocess.
+"""What `make bench-env` (env.py) measures, one kernel per kind; runs inside a worker subprocess.
 
   c_rollout   MuJoCo's C engine alone: `mujoco.rollout.Rollout(nthread=os.cpu_count())` on the
               env's own `env.mj_model`, open-loop constant controls, one call of

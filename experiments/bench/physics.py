@@ -1,16 +1,16 @@
-"""Physics benchmark (issue 16): does the robot drive the same on MJX and MuJoCo C, is either
-converged, does a parked robot stay parked, does what the paper needs still hold, and at what
-cost; for the current model and candidate models side by side in one run.
+"""Physics benchmark (`make bench-physics`): does the robot drive the same on MJX and MuJoCo C,
+is either converged, does a parked robot stay parked, does what the paper needs still hold, and
+at what cost; robot v2 (envs/robot.py) and robot v1 (wheel friction) side by side in one run.
 
-    python -m experiments.bench.physics                    # full: current + candidates
+    python -m experiments.bench.physics                    # full: robot v2 and robot v1
     python -m experiments.bench.physics --quick            # goal scene, 2 layouts, ~1/4 the time
-    python -m experiments.bench.physics --candidates current         # without the legacy robot
+    python -m experiments.bench.physics --candidates current         # robot v2 only
 
-Points (issue 16): 1 agreement (end-point gap, yaw-change gap of MJX against C), 2 convergence
+Points: 1 agreement (end-point gap, yaw-change gap of MJX against C), 2 convergence
 (each backend against C at dt 0.002 and 50/50 iterations), 3 parking creep (zero command,
 2 s..12 s), 4 paper checks (flat tracking, 35 deg climb, tipping, bad actions; C backend
-and MJX by default), 5 cost (C env steps/s at batch 36 on htron_goal/calibrated, against the
-legacy wheel robot of before issue 16, measured in the same run).
+and MJX by default), 5 cost (C env steps/s at batch 36 on htron_goal/calibrated, against robot
+v1, measured in the same run).
 Writes results/physics/physics.json (a manifest with every number) and physics.png.
 """
 
@@ -115,7 +115,7 @@ def summarise(motion, paper, rates):
         "4_paper": bool(paper) and all(out[f"paper_checks_{b}"] and _within(out[f"flat_v_pct_{b}"], t["flat_v_pct"])
                                        and _within(out[f"flat_omega_pct_{b}"], t["flat_omega_pct"]) for b in paper)
                    and not out["any_nan"],
-        "5_cost": None,  # set in main once the legacy robot's rate is known
+        "5_cost": None,  # set in main once robot v1's rate is known
     }
     return {**out, "meets": meets}
 
@@ -149,7 +149,7 @@ def main(argv=None):
                        complete=False, load=list(os.getloadavg()), results=results)
         atomic_write_json(os.path.join(args.out, "physics.json"), out)
     legacy = results.get(LEGACY.name, {}).get("rates", {}).get("c")
-    for r in results.values():  # point 5: today's robot against the pre-issue-16 one, same run
+    for r in results.values():  # point 5: each model against robot v1, same run
         ratio = round(r["rates"]["c"] / legacy, 3) if legacy and "c" in r["rates"] else None
         r["summary"]["c_cost_ratio_vs_legacy"] = ratio
         r["summary"]["meets"]["5_cost"] = ratio is not None and ratio >= suite.TARGETS["cost_ratio_vs_legacy"]

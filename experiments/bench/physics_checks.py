@@ -1,4 +1,4 @@
-"""Robot physics checks shared by tests/test_physics.py and the physics benchmark: synthetic
+"""Robot physics checks shared by tests/test_physics.py and `make bench-physics`: synthetic
 terrains (ramps written as user elevation maps), rollouts through the public env API, and the
 measurements (unwrapped yaw, end-point and yaw-change gaps, parking creep).
 

@@ -1,8 +1,8 @@
-"""The robot before issue 16 (to 8d9c77c), kept as a benchmark candidate only: skid-steering
-through wheel friction. Four hinged capsule wheels (armature 0.5) driven by velocity servos
+"""Robot v1: wheel friction, the model robot v2 (envs/robot.py) replaced, kept as a candidate of
+`make bench-physics` only: skid-steering through wheel friction. Four hinged capsule wheels (armature 0.5) driven by velocity servos
 (kv 25 N m s/rad, 25 N m), condim-3 friction 1.0 against the terrain, and the (v, omega) ->
-wheel-speed map with an effective track 3x the geometric one. The benchmark runs it beside the
-current robot so that the cost (point 5) and the old disagreement are measured in one run.
+wheel-speed map with an effective track 3x the geometric one. The benchmark runs it beside
+robot v2 so that the cost (point 5) and robot v1's MJX/C disagreement are measured in one run.
 """
 
 from __future__ import annotations

@@ -1,15 +1,12 @@
-"""Candidate robot models for the physics benchmark: research scaffolding, not the robot.
+"""Robot models for the physics benchmark (`make bench-physics`): robot v2 (envs/robot.py, body-level
+drive) and robot v1 (wheel friction, physics_legacy.py), measured side by side.
 
-A candidate is a named set of model settings: overrides of `envs.robot`'s module constants
-(timestep, substeps, solver iterations, wheel size and gain, ...) and literal edits of the MJCF
-that `envs.robot.robot_xml` writes (contact softness, a suspension joint per wheel, an
-intvelocity wheel actuator, ...; a C model with activations is stepped by
-`physics_act.CActPhysics`).
-`applied(candidate)` installs them for the duration of a `with` block, so the benchmark measures
-a candidate through the public env API (`envs.make`, `reset`, `step`) without editing
-`envs/robot.py` or `envs/physics.py`. Both backends read the constants while tracing and
-stepping (the C backend reads `robot.SUBSTEPS` at each call), so keep building, compiling and
-running an env inside the block. The next session folds the chosen candidate into `envs/`.
+A candidate is a named set of model settings: overrides of `envs.robot`'s module constants,
+literal edits of the MJCF that `envs.robot.robot_xml` writes, or a replacement MJCF and drive
+set-point function. `applied(candidate)` installs them for the duration of a `with` block, so
+the benchmark measures a candidate through the public env API (`envs.make`, `reset`, `step`)
+without editing envs/. Both backends read the constants while tracing and stepping (the C
+backend reads `robot.SUBSTEPS` at each call), so build, compile and run an env inside the block.
 """
 
 from __future__ import annotations
@@ -75,7 +72,7 @@ def applied(candidate: Candidate):
             setattr(robot, k, v)
 
 
-CURRENT = Candidate("current", note="envs/robot.py as committed: body-level drive servos, frictionless wheels")
+CURRENT = Candidate("current", note="robot v2: body-level drive (envs/robot.py): drive servos, frictionless wheels")
 
 
 def contact_edit(solref: str | None = None, solimp: str | None = None) -> tuple:
@@ -106,7 +103,8 @@ def reference_of(candidate: Candidate) -> Candidate:
                      xml_fn=candidate.xml_fn, setpoints_fn=candidate.setpoints_fn)
 
 
-LEGACY = Candidate("legacy_wheels", {"CHASSIS_COM_Z": 0.0}, note="the robot model to 8d9c77c (skid-steer through wheel friction), with today's reset",
+LEGACY = Candidate("legacy_wheels", {"CHASSIS_COM_Z": 0.0},
+                   note="robot v1: wheel friction (skid-steer through wheel friction), with robot v2's reset",
                    xml_fn=physics_legacy.wheel_xml, setpoints_fn=physics_legacy.wheel_setpoints)
 CANDIDATES = {c.name: c for c in (CURRENT, LEGACY)}
-DEFAULT_CANDIDATES = ("current", "legacy_wheels")  # the cost and the old disagreement, side by side
+DEFAULT_CANDIDATES = ("current", "legacy_wheels")  # robot v2's cost and robot v1's disagreement, side by side

@@ -48,13 +48,13 @@ def plot(results, targets, path):
     lines = ["worst case / target met?"]
     for n in names:
         s = results[n]["summary"]
-        lines.append(f"{n}: C {s['c_steps_per_s']:.0f} steps/s (x{s.get('c_cost_ratio_vs_legacy')} of legacy), "
+        lines.append(f"{n}: C {s['c_steps_per_s']:.0f} steps/s (x{s.get('c_cost_ratio_vs_legacy')} of robot v1), "
                      f"MJX/C {s['mjx_over_c']}")
         lines.append("   " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in s["meets"].items()))
         lines.append(f"   gap {s['end_gap_m']} m / {s['yaw_gap_pct']} %, conv C {s['convergence_c_pct']} % "
                      f"MJX {s['convergence_mjx_pct']} %, creep {s['creep_c_m']} / {s['creep_mjx_m']} m")
     ax.text(0, 1, "\n".join(lines), va="top", family="monospace", fontsize=7, wrap=True)
-    fig.suptitle("Physics benchmark (issue 16): worst case over commands per start set; dashed = target")
+    fig.suptitle("Physics benchmark: worst case over commands per start set; dashed = target")
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)

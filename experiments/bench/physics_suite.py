@@ -1,4 +1,4 @@
-"""The physics benchmark's measurements for one candidate model (issue 16, points 1-5).
+"""The physics benchmark's measurements for one robot model (`make bench-physics`, points 1-5).
 
 Every start runs the same command suite, one vmapped rollout per env and backend (an MJX
 compile costs ~45 s on 2 CPU cores, so each env compiles once): 12 s per sequence, so every

@@ -1,4 +1,4 @@
-"""bench_env's numbers from its raw measurements: rates, MJX/C ratios, the project target's
+"""`make bench-env`'s numbers (env.py) from its raw measurements: rates, MJX/C ratios, the project target's
 verdict, the per-measurement records of the JSON, and the printed tables."""
 
 from __future__ import annotations

@@ -1,13 +1,12 @@
 """Collect the wall times of the reproduction runs into results/bench/reproduce.json.
 
-    python -m experiments.bench.reproduce        (part of `make bench`)
+    python -m experiments.bench.reproduce        (`make bench-reproduce`, part of `make bench`)
 
 It does not re-run anything: each `make reproduce-*` records its wall time in its own
 manifest (results/<target>/manifest.json, results/quick/<target>/ for QUICK=1); this gathers
-them beside the speed targets of issue 3 (full Fig. 2 <= 20 min) and 17 (Fig. 2 <= 300 s,
-QUICK=1 <= 60 s), issue 9 (the study <= 60 min, QUICK=1 <= 5 min) and issue 18 (the positive
-control <= 10 min, the mechanism <= 15 min, the 20-seed verdict <= 60 min; the learning
-ablation is listed with no target of its own),
+them beside the project's speed targets (full Fig. 2 <= 20 min, aimed at 300 s; QUICK=1 <= 60 s;
+the study <= 60 min, QUICK=1 <= 5 min; the positive control <= 10 min, the mechanism <= 15 min,
+the 20-seed verdict <= 60 min; the learning ablation is listed with no target of its own),
 with each run's git commit, date, device and whether it started from scratch. A run that
 resumed from checkpoints is listed but not compared with the targets: its time is partial.
 Targets whose manifest is absent here (e.g. results/quick/ is not committed) keep the entry
@@ -30,21 +29,21 @@ TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     "calibrated/fig2": ("results/calibrated/fig2/manifest.json", 1200, 300),
     "calibrated/fig3": ("results/calibrated/fig3/manifest.json", None, None),
     "quick/calibrated/fig2": ("results/quick/calibrated/fig2/manifest.json", None, 60),
-    # issue 18's parts, each from one make target
+    # the verdict's parts (control, mechanism, ablation, verdict), each from one make target
     "control": ("results/control/manifest.json", 600, None),
     "mechanism": ("results/mechanism/mechanism.json", 900, None),
-    "ablation": ("results/ablation/manifest.json", None, None),  # part 2's learning ablation (amendment 9)
+    "ablation": ("results/ablation/manifest.json", None, None),  # the learning ablation (amendment 9)
     "verdict": ("results/verdict/manifest.json", 3600, None),
 }
 OUT = "results/bench/reproduce.json"
-# The interpretation study (issue 9: full <= 60 min, QUICK=1 <= 5 min): `make study`'s end-to-end
+# The interpretation study (full <= 60 min, QUICK=1 <= 5 min): `make study`'s end-to-end
 # time (manifest_all.json) when one invocation made every stage, else the sum of its stage runs.
 STUDY = {"study": ("results/study", 3600), "quick/study": ("results/quick/study", 300)}
 
 
 def scenario_seconds(m):
     """Training seconds per scenario: keyed by scenario (one joint program per scenario and
-    sigma), or by method/scenario in manifests from before the joint programs (summed)."""
+    sigma), or by method/scenario in manifests of separate programs (summed)."""
     out = {}
     for run, seconds in m.get("train_wall_time_s", {}).items():
         scenario = run.split("/")[-1]

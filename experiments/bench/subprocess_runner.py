@@ -1,4 +1,5 @@
-"""Run measurements in worker subprocesses, killing a worker that hangs and going on.
+"""Run measurements in worker subprocesses, killing a worker that hangs and going on (the workers
+of `make bench-env`).
 
 A hung XLA computation cannot be interrupted from inside its process, so each group of
 measurements runs in a child (its own process group) that reports over stdout, one

@@ -1,4 +1,4 @@
-"""Training throughput of every method next to raw env stepping, measured side by side.
+"""Training throughput of every method next to raw env stepping (`make bench-train`).
 
     python -m experiments.bench.train [--batches 1,6,24] [--scenario goal] [--backend c] [--quick]
 
