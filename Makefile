@@ -49,11 +49,11 @@ bench-env: $(STAMP)
 bench-train: $(STAMP)
 	timeout 1500 $(VPY) -m experiments.bench.train
 
-# MJX vs C agreement, convergence, parking, paper checks and cost, current vs candidate models (issue 16).
+# MJX vs C agreement, convergence, parking, paper checks and cost: robot v2 beside robot v1 (wheel friction).
 bench-physics: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.physics
 
-# The same numbers on either engine: Table 1's planner rows and PPO/HTRON goal curves, C vs MJX (issue 16).
+# The same numbers on either engine: Table 1's planner rows and PPO/HTRON goal curves, C vs MJX.
 bench-engines: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.engines
 
@@ -80,25 +80,25 @@ reproduce-fig4: $(STAMP)
 reproduce-budget: $(STAMP)
 	$(VPY) -m experiments.paper budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
 
-# Issue 18's positive control: HTRON vs Gaussian Reinforce on the Pathological Mountain Car
+# The positive control: HTRON vs Gaussian Reinforce on the Pathological Mountain Car
 # (Bedi et al. 2106.08414), a delta x sigma grid at 20 seeds (QUICK=1: a smoke test under results/quick/control).
 reproduce-control: $(STAMP)
 	$(VPY) -m experiments.control $(if $(QUICK),--quick,)
 
-# Issue 18, part 2: what a Cauchy head changes over a Gaussian one BEFORE any learning (the calibrated
+# The mechanism: what a Cauchy head changes over a Gaussian one BEFORE any learning (the calibrated
 # preset's initial networks, 8 inits x 125 episodes per scenario, head and sigma; ~5 min on 2 cores).
 reproduce-mechanism: $(STAMP)
 	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,)
 
-# Issue 18 part 2's learning ablation (protocol amendment 9): ablations, not the paper's method.
+# The learning ablation (protocol amendment 9): ablations, not the paper's method.
 reproduce-ablation: $(STAMP)
 	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,)
 
-# Issue 18 part 2 in one target: exploration before learning, the learning ablation, and the trap
+# The mechanism in one target: exploration before learning, the learning ablation, and the trap
 # (Table 1's end states; Table 1 trains Fig. 2's and Fig. 3's runs first where none are checkpointed).
 reproduce-mechanism-all: reproduce-mechanism reproduce-ablation reproduce-table1
 
-# Issue 18, part 3: the verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
+# The verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
 # the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 reproduce-verdict: $(STAMP)
 	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,)

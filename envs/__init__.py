@@ -25,7 +25,7 @@ from envs.nav_env import HtronNavEnv
 from envs.presets import PRESETS, preset_overrides
 
 ENV_NAMES = {f"htron_{s}": s for s in SCENARIOS}
-OTHER_ENVS = {"pathological_mountain_car": PathologicalMountainCar}  # the positive control (issue 18)
+OTHER_ENVS = {"pathological_mountain_car": PathologicalMountainCar}  # the positive control (make reproduce-control)
 
 
 def make(name: str, preset: str = "literal", **overrides):

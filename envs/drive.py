@@ -1,10 +1,11 @@
 """The robot's low-level controller: a (v, omega) command -> the drive actuators' set-points.
 
-Why a body-level drive (README "Physics"): the MJCF's `forward`, `lateral` and `yaw` velocity
-servos act at the ground point under the chassis, in the chassis frame, with traction-like
-force limits; the wheels are frictionless supports. Skid-steering through wheel friction was a
-different robot in MJX and in MuJoCo C on every hill (contact sets and stick-slip differ, and
-neither engine converged in dt); velocity servos on a rigid body are the same robot in both.
+Why a body-level drive (robot v2, envs/robot.py): the MJCF's `forward`, `lateral` and `yaw`
+velocity servos act at the ground point under the chassis, in the chassis frame, with
+traction-like force limits; the wheels are frictionless supports. Skid-steering through wheel
+friction (robot v1) is a different robot in MJX and in MuJoCo C on every hill (contact sets and
+stick-slip differ, and neither engine converges in dt); velocity servos on a rigid body are the
+same robot in both.
 
 Why a hold: a velocity servo at zero command is only damping, so on a slope it creeps at
 (gravity along the slope) / kv. At a zero command the controller instead steers back to the

@@ -10,10 +10,10 @@ from inside `jit` through a batched `jax.pure_callback`, so whole training runs 
 jitted function; it cannot be differentiated through (nothing here needs that) and does not
 support per-episode terrain (the hfield lives in one C model).
 
-The two engines drive the same robot: the drive is three velocity servos on a rigid body
+The two engines drive the same robot: robot v2's drive is three velocity servos on a rigid body
 (see `envs/robot.py`, `envs/drive.py`), so wheel-friction stick-slip, whose contact sets the
-engines compute differently, no longer decides where the robot goes. `make bench-physics`
-measures the agreement, convergence and parking (README "Physics").
+engines compute differently, does not decide where the robot goes. `make bench-physics`
+measures the agreement, convergence and parking (results/physics/physics.json).
 """
 
 from __future__ import annotations

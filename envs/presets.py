@@ -13,10 +13,9 @@ from __future__ import annotations
 
 from envs.config import SCENARIOS
 
-# The study's learning reading "forward + random layouts" (amendment 3; R4 and R3 pass on the robot
-# of issue 16, amendment 7's re-run; on the legacy robot it was "forward + random + init pytorch"),
-# applied unchanged to every scenario. Each method's tuned learning rate is in
-# experiments/paper/settings.py (ALGO_PRESETS), not an env option.
+# The study's learning reading "forward + random layouts" (protocol amendment 3; it passes R4 and
+# R3 on robot v2, results/study/selection.md), applied unchanged to every scenario. Each method's
+# tuned learning rate is in experiments/common/presets.py (ALGO_PRESETS), not an env option.
 _CALIBRATED_READING = {
     "linear_command": "forward",  # v = (a + 1) / 2 v_max: amendment 3 (R4 fails with reverse allowed)
     "randomize_start_goal": True,  # start, goal 15-25 m away and heading drawn per episode: amendment 2

@@ -1,12 +1,18 @@
-"""Husky-class skid-steer robot on a heightfield, as MJCF.
+"""Robot v2: body-level drive. A Husky-class skid-steer robot on a heightfield, as MJCF.
 
-Why this model (issue 16; measured with `make bench-physics`, README "Physics"):
-- A body-level drive. Skid-steering through wheel friction made MJX and MuJoCo C different
-  robots on every hill (up to 1.7 m and 40 % of yaw apart after 6.5 s), unconverged in dt, with
-  chattering wheels. Here three velocity servos act at the ground point under the chassis in
-  the chassis frame (forward, lateral with set-point 0, yaw rate), with force limits standing in
-  for traction; the wheels are frictionless capsule supports (condim 1) fixed to the chassis.
-  The engines agree to centimetres and both are within ~2 % of a dt 0.002 reference.
+The robot models (CHANGELOG.md has their history):
+- robot v1: wheel friction. Four wheels skid-steer through their friction against the ground
+  (experiments/bench/physics_legacy.py keeps it as a `make bench-physics` candidate only). MJX
+  and MuJoCo C made it two different robots on hills, unconverged in dt, with chattering wheels
+  (results/physics/physics.json, `legacy_wheels`: end points 1.07 m and yaw change 22 % apart).
+- robot v2: body-level drive, this module. Three velocity servos act at the ground point under
+  the chassis in the chassis frame (forward, lateral with set-point 0, yaw rate), with force
+  limits standing in for traction; the wheels are frictionless capsule supports (condim 1)
+  fixed to the chassis. In results/physics/physics.json (`current`) the engines' end points
+  are 0.12 m and their yaw changes 5.6 % apart, within 7.0 % (C) and 9.2 % (MJX) of a dt
+  0.002 reference.
+
+Why its settings (measured with `make bench-physics`):
 - DRIVE_MAX_FORCE 330 N (0.67 m g, the motors): climbs 35 deg, cannot wheelie from rest on
   25 deg. LATERAL_MAX_FORCE 490 N (tyre grip, friction 1.0): standing sideways on a slope it
   tips before it slides, as a rubber-tyred robot does.

@@ -7,7 +7,7 @@ differ only in the weights:
   * Reinforce:       w_t = gamma^t.
 A method is its config plus `step_weights(rng, transitions) -> (weights [T, n], diagnostics)`.
 
-`return_normalisation='per_episode'` is an ABLATION, not the paper's method (issue 18, part 2):
+`return_normalisation='per_episode'` is an ABLATION, not the paper's method (make reproduce-ablation):
 each episode's weighted rewards-to-go are standardised over its own steps, the baseline that
 common REINFORCE implementations use; the default 'none' is Eq. (7) / Williams as written.
 """

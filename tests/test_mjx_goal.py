@@ -18,7 +18,7 @@ def test_mjx_goal_env_meets_the_contract(compiled_env):
 
 
 def test_mjx_and_c_agree_on_the_goal_scene_hills(compiled_env):
-    """Issue 16 point 1 (fast subset): spin, drive, arc, stop from the default start, over the
+    """`make bench-physics` point 1 (fast subset): spin, drive, arc, stop from the default start, over the
     goal scene's hills, end within 0.15 m and 5 % of yaw change in the two engines."""
     paths = {}
     for backend in ("mjx", "c"):

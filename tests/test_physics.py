@@ -1,4 +1,4 @@
-"""Robot physics (issue 16): flat-ground tracking, climbing and tipping on ramps, parking on a
+"""Robot physics (robot v2, envs/robot.py): flat-ground tracking, climbing and tipping on ramps, parking on a
 slope, MJX vs C agreement on the scenes' hills, and the drive controller and resting pose in
 closed form. The full benchmark is `make bench-physics`; the long agreement suite is `slow`."""
 

@@ -42,7 +42,7 @@ def test_distance_bumps():
 
 
 def test_distance_bumps_in_metres():
-    """sigma_goal_units='m': the bumps' width no longer scales with d0."""
+    """sigma_goal_units='m': the bumps' width is in metres, whatever d0."""
     beta, sigma = 10.0, 0.1
     for d0 in (5.0, 40.0):
         assert abs(terms(d=sigma, d0=d0, sigma_goal=sigma, sigma_goal_units="m")["dist"] - beta * math.exp(-0.5)) < 1e-4

@@ -120,7 +120,7 @@ def test_cells_differing_only_in_method_and_static_algo_values_share_one_program
 
 
 def test_a_spec_without_float_grid_keeps_its_checkpoint_key():
-    """Existing checkpoints stay valid: the key is today's formula when float_grid is empty."""
+    """A spec without float_grid keeps the key (and checkpoint) of the formula without it."""
     spec = RunSpec("htron", "goal", seeds=(0, 1), num_updates=30)
     old = {"method": "htron", "scenario": "goal", "seeds": [0, 1], "sigmas": [0.25], "num_updates": 30,
            "chunk_updates": 10, "env_overrides": {"backend": "c"}, "algo_overrides": {}, "code": code_fingerprint()}
@@ -211,7 +211,7 @@ def test_resume_after_a_stop_is_identical_and_keeps_the_total_wall_time(tmp_path
 
 def test_cli_writes_one_row_per_episode_and_resumed_runs_keep_their_wall_time(tmp_path, shared):
     """The CLI with the fixture's grid restores its finished checkpoint (same key), so this also
-    checks the reproduction's old bug: a run restored from a checkpoint reported 0.0 s."""
+    checks that a run restored from a checkpoint reports its training time, not 0.0 s."""
     spec, result, ckpt = shared
     out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(ckpt)])
     rows = list(csv.DictReader(open(f"{out}/episodes.csv")))

@@ -115,7 +115,7 @@ def test_level_ground_mask_matches_a_ramp():
 
 def test_random_layouts_on_the_terrain_scenario_stand_on_level_ground():
     """The fixed terrain is flattened only around the default start and goal: random layouts
-    must be drawn where the robot can stand (they used to tip over within 5 steps)."""
+    must be drawn where the robot can stand (drawn anywhere, they tip over within 5 steps)."""
     import jax
     import jax.numpy as jnp
 

@@ -1,5 +1,5 @@
-"""The learning ablation (issue 18, part 2; protocol amendment 9 in results/study/protocol.md,
-committed before any of its runs). ABLATIONS, not the paper's method.
+"""The learning ablation (protocol amendment 9 in results/study/protocol.md, committed before any
+of its runs). ABLATIONS, not the paper's method.
 
     python -m experiments.ablation            # results/ablation/ (make reproduce-ablation)
     python -m experiments.ablation --quick    # a smoke test under results/quick/ablation/

@@ -170,7 +170,7 @@ def main(argv=None):
     eval_rng = jax.random.PRNGKey(10_000 + args.seed)
     final = jax.jit(lambda rng: evaluate_action_fn(env, action_fn, rng, n_eval, episode_length))(eval_rng)
     final = {k: np.asarray(v) for k, v in final.items()}
-    # where each episode ended (issue 18's trap): d0 of the episodes evaluate_action_fn ran, from the
+    # where each episode ended (experiments/common/outcomes.py): d0 of the episodes evaluate_action_fn ran, from the
     # reset key collect_episodes splits off (htron_jax.rollout: the same rng, the same layouts)
     from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
     from htron_jax.rollout import reset_episodes

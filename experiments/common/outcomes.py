@@ -1,4 +1,4 @@
-"""Where an episode ended (issue 18, "characterise the trap"), one definition for every reader.
+"""Where an episode ended (the trap PPO falls into), one definition for every reader.
 
 The paper says PPO "converges to the halfway point". An episode is at the goal if it reached it
 (d <= 1 m); otherwise it is classed by where it ended, d_end / d0 (its distance to the goal at

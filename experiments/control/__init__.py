@@ -1,5 +1,5 @@
-"""Positive control (issue 18, part 1): this project's unchanged HTRON and Gaussian Reinforce on
-the lineage's Pathological Mountain Car (`envs.mountain_car`, Bedi et al. 2106.08414).
+"""Positive control: this project's unchanged HTRON and Gaussian Reinforce on the lineage's
+Pathological Mountain Car (`envs.mountain_car`, Bedi et al. 2106.08414).
 
     python -m experiments.control            # the full grid (make reproduce-control)
     python -m experiments.control --quick    # a smoke test under results/quick/control

@@ -14,7 +14,7 @@ QUICK = dict(seeds=(0, 1, 2, 3), num_updates=40, chunk_updates=20, sigmas=(0.25,
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.control", description=(
-        "Positive control (issue 18): HTRON vs Gaussian Reinforce on the Pathological Mountain Car "
+        "Positive control: HTRON vs Gaussian Reinforce on the Pathological Mountain Car "
         "(Bedi et al., arXiv 2106.08414) over a delta x sigma grid, 20 seeds. Writes cells.csv, seeds.csv, "
         "control.png and manifest.json."))
     p.add_argument("--quick", action="store_true",

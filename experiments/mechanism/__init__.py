@@ -1,4 +1,4 @@
-"""Mechanism (issue 18, part 2, first piece): what a heavy-tailed head changes BEFORE any learning.
+"""Mechanism: what a heavy-tailed head changes BEFORE any learning.
 
     python -m experiments.mechanism            # results/mechanism/ (make reproduce-mechanism)
     python -m experiments.mechanism --quick    # a smoke test under results/quick/mechanism/

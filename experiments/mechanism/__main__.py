@@ -18,7 +18,7 @@ TITLE = "INITIAL POLICY, BEFORE LEARNING ({preset} preset): Cauchy (HTRON) vs Ga
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.mechanism", description=(
-        "Issue 18, part 2: what a Cauchy head changes over a Gaussian one BEFORE any learning. The calibrated "
+        "Mechanism: what a Cauchy head changes over a Gaussian one BEFORE any learning. The calibrated "
         "preset's initial networks (8 init seeds) explore each scenario; writes exploration.csv, exploration.png "
         "and mechanism.json (progress towards the goal, halfway/goal rates with Wilson intervals, actions at "
         "the bound)."))

@@ -16,8 +16,8 @@ _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
 
 def default_jobs():
     """Programs run at once: 2. Two joint programs at once ran 1.12x faster than one after the
-    other (results/bench/joint.json, `joint_programs_2_at_a_time`, new robot), and their
-    compiles (one XLA thread each) overlap. Each program keeps its own batch, so no number
+    other (results/bench/joint.json, `joint_programs_2_at_a_time`, robot v2; its manifest names
+    the commit of the benchmark that measured it), and their compiles (one XLA thread each) overlap. Each program keeps its own batch, so no number
     depends on it (a different grouping would: the obstacle lidar's rounding depends on the batch)."""
     return 2
 
