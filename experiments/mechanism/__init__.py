@@ -6,10 +6,10 @@
 HTRON's claim is that Cauchy exploration reaches the sparse rewards (the halfway bump and the
 goal) that Gaussian exploration does not. Before asking whether learning uses them, this
 measures whether the untrained policy even gets there. The protocol, fixed before the full run:
-- policy: the calibrated preset's INITIAL network (its `network_init`), built by the trainers themselves (`make_trainer(env, make_config(method, ...))`,
-  `trainer.init(PRNGKey(seed), sigma)`: the initial network of training seed `seed`) and acted
-  with the trainers' own act (`trainer.algorithm.act`), actions projected to the action bound
-  by the project's rollout;
+- policy: the calibrated preset's INITIAL network (its `network_init`), built by the trainers
+  themselves (`make_trainer(env, make_config(method, ...))`, `trainer.init(PRNGKey(seed),
+  sigma)`: the initial network of training seed `seed`) and acted with the trainers' own act
+  (`trainer.algorithm.act`), actions projected to the action bound by the project's rollout;
 - heads: Cauchy (HTRON's config) and Gaussian (Reinforce's config), sigma in SIGMAS. Both
   configs build the same network from the same seed, so the head is the only difference;
 - scenarios goal, obstacles, terrain (`envs.make(f"htron_{s}", preset="calibrated",
@@ -22,11 +22,9 @@ measures whether the untrained policy even gets there. The protocol, fixed befor
   the goal with 95% Wilson intervals over the pooled episodes; the fraction of action
   coordinates at the bound (|a| >= 1), linear and angular.
 
-Time, estimated (the full run was not made): each scenario is one compiled program (compile
-~10 / 22 / 11 CPU-s for goal / obstacles / terrain) stepping 4 groups x 8 x 125 = 4,000 episodes
-of 300 steps, 1.2 M env steps, at the throughput measured at 256 episodes x 100 steps (~15.7k /
-6.5k / 15k env steps per CPU-second): ~400 CPU-s in all, so about 4-7 minutes on 2 free cores
-(more where other jobs share them).
+Time: each scenario is one compiled program stepping 4 groups x 8 x 125 = 4,000 episodes of
+300 steps (1.2 M env steps); results/mechanism/mechanism.json records the wall time of the
+committed run (about 4 minutes on 2 cores).
 """
 
 HEADS = {"cauchy": "htron", "gaussian": "reinforce"}  # head -> the method whose trainer builds it
