@@ -8,8 +8,9 @@ Seeds: ranges and lists (0-19, 0,3,7, 100-105). --preset (default calibrated, as
 reproduce-*) sets both halves: its env options and each method's tuned fields (its learning
 rate); --preset literal reads the paper literally. --algo takes any field of the methods'
 configs (a field only some methods have applies to those), --env any NavConfig field (backend
-defaults to c); both win over the preset. A comma list is a grid axis; tuple-valued fields (goal_xy, start_xy, goal_distance_range,
-hidden_sizes) separate values with ';' (quote it) or '/' and components with ','.
+defaults to c); both win over the preset. A comma list is a grid axis; tuple-valued fields
+(goal_xy, start_xy, goal_distance_range, hidden_sizes) separate values with ';' (quote it) or
+'/' and components with ','.
 
 Each cell (method, scenario, static values) vmaps seeds x sigmas x every float hyperparameter
 of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every --env field
@@ -243,8 +244,9 @@ def parser():
 
     p = argparse.ArgumentParser(prog="python -m experiments.sweeps", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--methods", nargs="*", default=["htron"], help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy")
-    p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS))
+    p.add_argument("--methods", nargs="*", default=["htron"],
+                   help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy (default htron)")
+    p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS) + " (default goal)")
     p.add_argument("--seeds", nargs="*", default=["0-5"], help="ranges and lists: 0-19, 0,3,7 (default 0-5)")
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
     p.add_argument("--algo", nargs="*", default=[], metavar="FIELD=V[,V...]", help="algorithm config fields")
@@ -252,7 +254,8 @@ def parser():
     p.add_argument("--preset", default=DEFAULT_PRESET,
                    help=f"{' or '.join(sorted(PRESETS))} (default {DEFAULT_PRESET}, as make reproduce-*): its env "
                         "options and each method's tuned fields, under the --env and --algo values")
-    p.add_argument("--updates", type=int, default=120, help="policy updates (= training episodes at 1 per update)")
+    p.add_argument("--updates", type=int, default=120,
+                   help="policy updates (= training episodes at 1 per update; default 120)")
     p.add_argument("--chunk", type=int, default=10, help="updates between checkpoints (default 10)")
     p.add_argument("--out", default=None, help="results folder (default results/sweeps/<name from the grid>)")
     p.add_argument("--checkpoints", default=None,
