@@ -18,7 +18,7 @@ TITLE = "INITIAL POLICY, BEFORE LEARNING ({preset} preset): Cauchy (HTRON) vs Ga
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.mechanism", description=(
-        "Issue 18, part 2: what a Cauchy head changes over a Gaussian one BEFORE any learning. The calibrated "
+        "Mechanism: what a Cauchy head changes over a Gaussian one BEFORE any learning. The calibrated "
         "preset's initial networks (8 init seeds) explore each scenario; writes exploration.csv, exploration.png "
         "and mechanism.json (progress towards the goal, halfway/goal rates with Wilson intervals, actions at "
         "the bound)."))
@@ -99,6 +99,9 @@ def main(argv=None):
               f"[{r['reached_halfway_lo']:.3f}, {r['reached_halfway_hi']:.3f}]  goal={r['reached_goal']:.3f} "
               f"[{r['reached_goal_lo']:.3f}, {r['reached_goal_hi']:.3f}]  at_bound lin={r['at_bound_linear']:.3f} "
               f"ang={r['at_bound_angular']:.3f}")
+    from experiments.common.reproduced import report
+
+    report(folder, manifest="mechanism.json")
 
 
 if __name__ == "__main__":
