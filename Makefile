@@ -40,6 +40,11 @@ sweep: $(STAMP)
 study: $(STAMP)
 	$(VPY) -m experiments.study all $(if $(QUICK),--quick,)
 
+# Rewrites the tables of README.md and docs/ from the committed results (--check: compare only).
+.PHONY: docs
+docs: $(STAMP)
+	$(VPY) -m experiments.docs $(if $(CHECK),--check,)
+
 bench: bench-env bench-train bench-reproduce
 
 bench-env: $(STAMP)

@@ -1,0 +1,21 @@
+"""`python -m experiments.docs` (= `make docs`): rewrite the generated tables of README.md and docs/.
+
+`--check` rewrites nothing and exits 1 naming each block that differs from the results files.
+"""
+
+import argparse
+import sys
+
+from experiments.docs.blocks import BLOCKS, LABELS
+from experiments.docs.render import run
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m experiments.docs", description=__doc__)
+    parser.add_argument("--check", action="store_true", help="compare only; exit 1 if a block is out of date")
+    args = parser.parse_args(argv)
+    return run(BLOCKS, LABELS, check=args.check)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,199 @@
+"""Every generated table of README.md and docs/, in one place: its results file and its columns.
+
+When a results file gains a column (an interval, an equivalence test), adding it to a table
+is one line here, then `make docs`. A field that a results file no longer has is an error
+naming the block and the field.
+"""
+
+from experiments.docs.render import Table
+
+LABELS = {  # display names of the method and planner keys used in the results files
+    "htron": "HTRON", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
+    "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "dwa": "DWA", "ego_graph": "Ego-graph",
+    "calibrated/fig2": "make reproduce-fig2", "quick/calibrated/fig2": "QUICK=1 make reproduce-fig2",  # runs of reproduce.json
+}
+SCENES = (("goal", "goal reaching"), ("obstacles", "obstacle avoidance"), ("terrain", "uneven terrain"))
+FINAL = "{final_return_mean:.1f} ± {final_return_ci95:.1f} ({final_success_rate:.1P} %)"
+FINAL_NOTE = "Last-20-episode return, mean ± 95 % t half-width over 6 seeds; in brackets, the share of those episodes at the goal."
+
+
+def curves(path):
+    """Fig. 2 / Fig. 3 finals: one row per method, one column per scenario."""
+    return Table(path, columns=(("method", "{method!l} (σ={sigma})"),), pivot=("scenario", SCENES, FINAL),
+                 note=FINAL_NOTE)
+
+
+def budget(path):
+    return Table(path, columns=(("method", "{method!l} (σ={sigma})"), ("last-20 return (goal %)", FINAL)),
+                 note="Goal reaching with 1,200 training episodes (10x the paper's); " + FINAL_NOTE[0].lower() + FINAL_NOTE[1:])
+
+
+def table1(path):
+    """Table 1 (navigation metrics of the final policies and the planners)."""
+    return Table(path, columns=(
+        ("scenario", "{scenario}"), ("method", "{method!l}"),
+        ("success % [95 % CI]", "{success_rate_pct:.1f} [{success_rate_ci95_low_pct:.1f}, {success_rate_ci95_high_pct:.1f}]"),
+        ("steps to goal (seeds)", "{avg_trajectory_length_steps:.0f} ± {avg_trajectory_length_steps_ci95:.0f} ({avg_trajectory_length_steps_seeds})"),
+        ("elevation cost m", "{elevation_cost_m:.3f} ± {elevation_cost_m_ci95:.3f}"),
+        ("elevation cost per m", "{elevation_cost_per_m:.4f} ± {elevation_cost_per_m_ci95:.4f}"),
+        ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")),
+        note="102 evaluation episodes per row, the same episodes for every row. Rates with 95 % Wilson "
+             "intervals; steps and costs: mean over seeds ± 95 % t half-width.")
+
+
+def end_states(path):
+    """Where Table 1's episodes end, relative to the halfway bump of Eq. (3)."""
+    def rate(k):
+        return "{end_%s_pct:.1f} [{end_%s_ci95_low_pct:.1f}, {end_%s_ci95_high_pct:.1f}]" % (k, k, k)
+    return Table(path, columns=(
+        ("scenario", "{scenario}"), ("method", "{method!l}"), ("at goal", rate("goal")),
+        ("past halfway (d < d0/4)", rate("past_halfway")), ("near halfway", rate("near_halfway")),
+        ("short of it (d > 3 d0/4)", rate("short_of_halfway"))),
+        note="Share of Table 1's episodes, % [95 % Wilson interval]; d is the end point's distance to the goal, d0 the start's.")
+
+
+DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
+DIFF_PP = "{diff:+.1P} [{low:+.1P}, {high:+.1P}] ({resolvable:.1P})"
+VERDICT_NOTE = ("HTRON minus the other method: difference of seed means [95 % Welch interval] (in brackets after it, "
+                "the smallest difference the seeds resolve). Goal rate in percentage points.")
+
+
+def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("HTRON minus", "{baseline!l}"))):
+    where = (("cell", cells),) if cells else ()
+    return Table("results/verdict/differences.csv", where=where, columns=columns,
+                 pivot=("metric", (("return", "return", DIFF), ("goal rate", "goal rate (pp)", DIFF_PP)), DIFF),
+                 note=VERDICT_NOTE)
+
+
+def control(path, sigma):
+    return Table(path, where=(("sigma", (sigma,)),), columns=(
+        ("method", "{method!l}"), ("delta", "{delta:.0f}"),
+        ("seeds ever at the global goal [95 % CI]", "{ever_global:.0P} % [{ever_global_lo:.0P}, {ever_global_hi:.0P}]"),
+        ("... within 120 episodes", "{ever_global_by_paper_budget:.0P} %"),
+        ("global-goal rate, last 20 episodes [95 % CI]", "{last_global_rate:.1P} % [{last_global_rate_lo:.1P}, {last_global_rate_hi:.1P}]"),
+        ("local-goal rate, last 20", "{last_local_rate:.1P} %")),
+        note="20 seeds per row, 1,000 one-episode updates, sigma %s. Wilson intervals." % sigma)
+
+
+ENGINE_RATE = "{success_rate_c_pct:.1f} [{success_rate_c_ci95_pct.0:.1f}, {success_rate_c_ci95_pct.1:.1f}]"
+PHYSICS = "results.current.summary."
+TARGET = "config.targets."
+REPRODUCE_RUNS = (  # (make target, manifest): the wall times of `make reproduce-*` and `make study`
+    ("make reproduce-fig1", "results/fig1/manifest.json"),
+    ("make reproduce-fig2", "results/calibrated/fig2/manifest.json"),
+    ("make reproduce-fig3", "results/calibrated/fig3/manifest.json"),
+    ("make reproduce-table1", "results/calibrated/table1/manifest.json"),
+    ("make reproduce-fig4", "results/calibrated/fig4/manifest.json"),
+    ("make reproduce-budget", "results/calibrated/budget/manifest.json"),
+    ("PRESET=literal make reproduce-fig2", "results/fig2/manifest.json"),
+    ("PRESET=literal make reproduce-fig3", "results/fig3/manifest.json"),
+    ("PRESET=literal make reproduce-table1", "results/table1/manifest.json"),
+    ("PRESET=literal make reproduce-fig4", "results/fig4/manifest.json"),
+    ("PRESET=literal make reproduce-budget", "results/budget/manifest.json"),
+    ("make reproduce-control", "results/control/manifest.json"),
+    ("make reproduce-mechanism", "results/mechanism/mechanism.json"),
+    ("make reproduce-ablation", "results/ablation/manifest.json"),
+    ("make reproduce-verdict", "results/verdict/manifest.json"),
+    ("make study", "results/study/manifest_all.json"),
+)
+BENCH_RUNS = (
+    ("make bench-env", "results/bench/env.json"), ("make bench-train", "results/bench/train.json"),
+    ("make bench-physics", "results/physics/physics.json"), ("make bench-engines", "results/engines/engines.json"),
+    ("python -m experiments.bench.joint", "results/bench/joint.json"),
+    ("python -m experiments.bench.lidar", "results/bench/lidar.json"),
+)
+RUN_COLUMNS = (("command", "`{key}`"), ("wall time s", "{wall_time_s:.0f}"),
+               ("resumed saved runs", "{_resumed}"), ("writes", "`{_dir}`"))
+
+
+BLOCKS = {
+    "fig2-calibrated": curves("results/calibrated/fig2/summary.csv"),
+    "fig2-literal": curves("results/fig2/summary.csv"),
+    "fig3-calibrated": curves("results/calibrated/fig3/summary.csv"),
+    "fig3-literal": curves("results/fig3/summary.csv"),
+    "budget-calibrated": budget("results/calibrated/budget/summary.csv"),
+    "budget-literal": budget("results/budget/summary.csv"),
+    "table1-calibrated": table1("results/calibrated/table1/table1.csv"),
+    "table1-literal": table1("results/table1/table1.csv"),
+    "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
+    "endstates-literal": end_states("results/table1/table1.csv"),
+    "verdict": verdict(),
+    "headline": verdict(("budget",), columns=(("training budget", "{read}"), ("HTRON minus", "{baseline!l}"))),
+    "control-start-0": control("results/control/cells.csv", "0.25"),
+    "control-start-2": control("results/control/start_2_2/cells.csv", "0.25"),
+    "control-diagnosis": Table("results/control/diagnosis/diagnosis.csv", columns=(
+        ("variant", "{variant}"), ("global-goal episodes", "{global_episodes}"), ("seeds", "{seeds_ever_global}/20"),
+        ("last-20 global", "{last20_global_rate:.1P} %"), ("last-20 local", "{last20_local_rate:.1P} %"),
+        ("grad inf-norm before clip: global / local", "{grad_inf_norm_global_eps:.0f} / {grad_inf_norm_local_eps:.0f}"))),
+    "mechanism": Table("results/mechanism/exploration.csv", columns=(("scenario", "{scenario}"), ("sigma", "{sigma}")),
+                       pivot=("head", (("cauchy", "Cauchy: halfway % [CI]"), ("gaussian", "Gaussian: halfway % [CI]"),
+                                       ("cauchy", "Cauchy: actions at the bound", "{at_bound_linear:.1P} %"),
+                                       ("gaussian", "Gaussian: actions at the bound", "{at_bound_linear:.1P} %")),
+                              "{reached_halfway:.1P} [{reached_halfway_lo:.1P}, {reached_halfway_hi:.1P}]"),
+                       note="The initial policy: 8 network inits x 125 episodes per cell, actions sampled and clipped as in training."),
+    "ablation": Table("results/ablation/summary.csv", where=(("read", ("1x", "10x")),), columns=(
+        ("method", "{method!l}"), ("read", "{read}"), ("variant", "{variant}"),
+        ("last-20 return", "{final_return_mean:.0f} ± {final_return_ci95:.0f}"),
+        ("minus paper [95 % CI]", "{final_return_minus_paper:+.0f} [{final_return_minus_paper_low:+.0f}, {final_return_minus_paper_high:+.0f}]"),
+        ("goal rate", "{goal_fraction_mean:.1P} %"), ("seeds ever at goal", "{seeds_reaching_goal}/{n_seeds}")),
+        note="Ablations, not the paper's method. 6 seeds; mean ± 95 % t; differences with 95 % Welch intervals."),
+    "study-planners": Table("results/study/planners.csv", columns=(("scenario", "{scenario}"), ("axis", "{axis}"), ("value", "{value}")),
+                            pivot=("planner", (("dwa", "DWA success % (paper)"), ("ego_graph", "Ego-graph success % (paper)"),
+                                               ("dwa", "DWA: R1", "{r1_pass}"), ("ego_graph", "Ego-graph: R1", "{r1_pass}")),
+                                   "{success_pct:.1f} ({paper_success_pct})"),
+                            note="102 episodes per row. R1: the planner's row matches the paper's Table 1 row within the protocol's tolerance."),
+    "study-learning": Table("results/study/learning.csv", columns=(("reading", "{reading}"),),
+                            pivot=("method", tuple((m, LABELS[m]) for m in ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")),
+                                   "{frac_halfway:.1P} / {frac_goal:.1P}"),
+                            note="Goal scenario, 120 episodes, sigma 0.25, study seeds 100-105: % of training episodes reaching the halfway bump / the goal."),
+    "study-learnability": Table("results/study/learnability.json", rows="", columns=(
+        ("reading", "{key}"), ("PPO at 10x: eval goal % at lr 3e-4 / 1e-3 / 3e-3",
+                               "{eval_goal_fraction_by_learning_rate.0.0003:.0P} / {eval_goal_fraction_by_learning_rate.0.001:.0P} / "
+                               "{eval_goal_fraction_by_learning_rate.0.003:.0P}"), ("R3 passes", "{pass}"))),
+    "study-tuning": Table("results/study/tuning.json", rows="methods", columns=(
+        ("method", "{key!l}"), ("kept learning rate", "{learning_rate}")),
+        note="Each method trained at {1/3, 1, 3} x its default learning rate on study seeds 100-105; the rule keeps the highest last-20 goal rate (ties: return)."),
+    "brax-compare": Table("results/compare_brax_ppo/results.csv", columns=(
+        ("trainer", "{method}"), ("env steps", "{env_steps}"), ("eval return", "{eval_return_mean:.0f}")),
+        note="Brax's `inverted_pendulum`, one seed, deterministic evaluation over 16 episodes of 1,000 steps (at most 1,000)."),
+    "physics": Table("results/physics/physics.json", transpose=("criterion", "measured [target]"), columns=(
+        ("MJX vs C end point, worst pair", "{%send_gap_m:.2f} m [{%send_gap_m} m]" % (PHYSICS, TARGET)),
+        ("MJX vs C yaw change, worst pair", "{%syaw_gap_pct:.1f} %% [{%syaw_gap_pct} %%]" % (PHYSICS, TARGET)),
+        ("flips in one engine only", "{%sflip_disagreements_mjx_vs_c}" % PHYSICS),
+        ("C vs fine-step reference: yaw, path", "{%sconvergence_c_yaw_pct:.1f} %%, {%sconvergence_c_path_pct:.1f} %% [{%sconvergence_pct} %%]" % (PHYSICS, PHYSICS, TARGET)),
+        ("MJX vs fine-step reference: yaw, path", "{%sconvergence_mjx_yaw_pct:.1f} %%, {%sconvergence_mjx_path_pct:.1f} %% [{%sconvergence_pct} %%]" % (PHYSICS, PHYSICS, TARGET)),
+        ("parking creep, C / MJX", "{%screep_c_m:.4f} / {%screep_mjx_m:.4f} m [{%screep_m} m]" % (PHYSICS, PHYSICS, TARGET)),
+        ("flat tracking v, C / MJX", "{%sflat_v_pct_c} / {%sflat_v_pct_mjx} %% [{%sflat_v_pct} %%]" % (PHYSICS, PHYSICS, TARGET)),
+        ("flat tracking omega, C / MJX", "{%sflat_omega_pct_c} / {%sflat_omega_pct_mjx} %% [{%sflat_omega_pct} %%]" % (PHYSICS, PHYSICS, TARGET)),
+        ("paper checks (climb 35°, tip at 40°, tip sideways on 50°, bad actions): C / MJX", "{%spaper_checks_c} / {%spaper_checks_mjx}" % (PHYSICS, PHYSICS)),
+        ("C env steps/s, batch 36", "{%sc_steps_per_s:.0f}" % PHYSICS), ("MJX / C steps/s", "{%smjx_over_c}" % PHYSICS))),
+    "engines-planners": Table("results/engines/engines.json", rows="planner_agreement", columns=(
+        ("scenario", "{scenario}"), ("planner", "{method!l}"), ("C: success % [95 % CI]", ENGINE_RATE),
+        ("MJX: success %", "{success_rate_mjx_pct:.1f}"), ("MJX inside C's interval", "{agrees}"))),
+    "engines-curves": Table("results/engines/engines.json", rows="curve_summary", columns=(
+        ("method (goal reaching)", "{key!l}"), ("C: last-20 return", "{c.final_return:.0f} ± {c.final_return_ci95:.0f}"),
+        ("MJX: last-20 return", "{mjx.final_return:.0f}"), ("C: goal %", "{c.goal_fraction:.1P}"),
+        ("MJX: goal %", "{mjx.goal_fraction:.1P}"))),
+    "reproduce-times": Table(REPRODUCE_RUNS, columns=RUN_COLUMNS, note="One run each on the 2-core CPU. \"resumed saved runs\": the run loaded finished training runs from checkpoints (– where the manifest does not say)."),
+    "bench-times": Table(BENCH_RUNS, columns=RUN_COLUMNS),
+    "quick-times": Table("results/bench/reproduce.json", rows="runs", where=(("key", ("quick/calibrated/fig2", "calibrated/fig2")),),
+                         columns=(("command", "`{key!l}`"), ("wall time s", "{wall_time_s:.0f}"),
+                                  ("from scratch", "{from_scratch}"), ("writes", "`results/{key}/`"))),
+    "speed-lidar": Table("results/bench/lidar.json", rows="kernels", columns=(
+        ("piece (obstacle scene, batch 36)", "{key}"), ("median wall µs per env step", "{wall_us:.0f}"))),
+    "speed-joint": Table("results/bench/joint.json", rows="scenarios", columns=(
+        ("scenario", "{key}"), ("joint program s", "{joint.steady_s:.1f}"),
+        ("6 programs, 2 at a time s", "{separate_2_at_a_time.steady_s:.1f}"),
+        ("speed-up", "{speedup_joint_vs_separate_2_at_a_time:.2f}x"),
+        ("compile: joint / separate s", "{joint.compile_s:.0f} / {separate_1_at_a_time.compile_s:.0f}"))),
+    "speed-env": Table("results/bench/env.json", rows="ratios", sort="key", columns=(
+        ("batch", "{key}"), ("MJX / C, raw physics", "{mjx_over_c_raw_physics:.3f}"),
+        ("MJX / C, goal env", "{mjx_over_c_env_goal:.3f}"), ("MJX / C, obstacle env", "{mjx_over_c_env_obstacles:.3f}"),
+        ("C goal env / raw C rollout", "{c_env_goal_over_c_rollout:.2f}"))),
+    "speed-train": Table("results/bench/train.json", rows="results", columns=(
+        ("batch", "{batch}"), ("raw env steps/s", "{raw_env.steps_per_s:.0f}"),
+        ("HTRON", "{htron.ratio_to_raw:.2f}"), ("Reinforce", "{reinforce.ratio_to_raw:.2f}"), ("PPO", "{ppo.ratio_to_raw:.2f}"),
+        ("TRPO", "{trpo.ratio_to_raw:.2f}"), ("PPO (Cauchy)", "{ppo_cauchy.ratio_to_raw:.2f}"),
+        ("TRPO (Cauchy)", "{trpo_cauchy.ratio_to_raw:.2f}")),
+        note="Training env steps/s over raw env stepping at the same batch (goal scene, C backend)."),
+}
