@@ -154,3 +154,16 @@ def test_python_modules_run_help():
     out = subprocess.run([sys.executable, "-c", HELP_ALL, *modules], cwd=ROOT, capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+
+def test_each_page_opens_with_a_three_line_summary():
+    bad = []
+    for rel in DOCS:
+        if rel == "README.md":
+            continue
+        lines = read(rel).splitlines()
+        head = lines[:6]
+        if not (head[0].startswith("# ") and head[1] == "" and all(l and not l.startswith(("#", "|", "- ", "```", "!"))
+                                                                 for l in head[2:5]) and head[5] == ""):
+            bad.append(rel)
+    assert not bad, f"pages without a title and a three-line summary: {bad}"

@@ -156,6 +156,13 @@ BLOCKS = {
     "brax-compare": Table("results/compare_brax_ppo/results.csv", columns=(
         ("trainer", "{method}"), ("env steps", "{env_steps}"), ("eval return", "{eval_return_mean:.0f}")),
         note="Brax's `inverted_pendulum`, one seed, deterministic evaluation over 16 episodes of 1,000 steps (at most 1,000)."),
+    "brax-ppo": Table((("literal", "results/brax_ppo/htron_goal/manifest.json"),
+                       ("calibrated", "results/brax_ppo/htron_goal_calibrated/manifest.json")), columns=(
+        ("preset", "{key}"), ("env steps asked", "{config.brax_ppo.num_timesteps}"), ("fresh layouts", "{config.fresh_layouts}"),
+        ("eval return", "{final_eval_mean.return:.0f}"), ("halfway %", "{final_eval_mean.reached_halfway:.0P}"),
+        ("goal %", "{final_eval_mean.reached_goal:.0P}"), ("goal progress m", "{final_eval_mean.goal_progress:.1f}"),
+        ("wall time s", "{wall_time_s:.0f}"), ("folder", "`{_dir}`")),
+        note="Brax's PPO with the hyperparameters in each manifest's config, one seed, scored by our evaluator (deterministic action)."),
     "physics": Table("results/physics/physics.json", transpose=("criterion", "measured [target]"), columns=(
         ("MJX vs C end point, worst pair", "{%send_gap_m:.2f} m [{%send_gap_m} m]" % (PHYSICS, TARGET)),
         ("MJX vs C yaw change, worst pair", "{%syaw_gap_pct:.1f} %% [{%syaw_gap_pct} %%]" % (PHYSICS, TARGET)),
