@@ -82,6 +82,15 @@ def test_missing_field_is_an_error_naming_it():
         render.render_table("t", table, blocks.LABELS)
 
 
+def test_lookup_and_formats():
+    row = {"a": {"0.001": 0.125, "b.c": [1.5, None]}, "m": "ppo_cauchy", "x": "nan"}
+    assert render.lookup(row, "a.0.001") == 0.125 and render.lookup(row, "a.b.c.0") == 1.5
+    fmt = render._Formatter(blocks.LABELS)
+    assert fmt.format("{a.0.001:.1P} % {m!l} {x:.2f}", **row) == "12.5 % PPO (Cauchy) –"
+    with pytest.raises(KeyError, match="a.nope"):
+        render.lookup(row, "a.nope")
+
+
 def test_relative_links_and_anchors_exist():
     bad = []
     for rel in DOCS:
