@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines reproduce-fig1 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
 
@@ -63,6 +63,15 @@ bench-engines: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.engines
 
 # Collects the wall times that reproduce-fig2/-fig3 (QUICK=1 too) wrote in their manifests.
+# Six separate programs vs one joint program per scenario, side by side (results/bench/joint.json).
+bench-joint: $(STAMP)
+	timeout 1800 $(VPY) -m experiments.bench.joint
+
+# Where an obstacle-scene env step spends its time, piece by piece (results/bench/lidar.json);
+# ARGS="--baseline-rev main" times envs/lidar.py at another revision beside it.
+bench-lidar: $(STAMP)
+	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
+
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce
 
