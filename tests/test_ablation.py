@@ -1,6 +1,6 @@
-"""The learning ablation (issue 18 part 2, protocol amendment 9): its specs follow the
-amendment, its two programs are valid joint programs, and its read-outs are right on hand-made
-inputs (scipy for the intervals)."""
+"""The learning ablation (protocol amendments 9 and 10): its specs follow the amendment, its two
+programs are valid joint programs, its read-outs are right on hand-made inputs (scipy for the
+intervals, Holm over the variants), and the read-out-only path rewrites the committed tables."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from toy_envs import CountdownEnv
 
 from experiments.ablation import cells as c
 from experiments.ablation import readout
+from experiments.common.stats import holm
 from experiments.paper.settings import ALGO_PRESETS, run_spec
 from experiments.sweeps.joint import check_joint
 from htron_jax import make_config, make_trainer
@@ -81,6 +82,13 @@ def test_per_seed_rows_and_summary_on_hand_made_runs():
     half = stats.t.ppf(0.975, 2) * np.std([5.0, 9.0, 7.0], ddof=1) / np.sqrt(3)
     assert batch["final_return_ci95"] == pytest.approx(half)
     assert table[("paper", "2x")]["final_return_minus_paper"] is None
+    assert batch["final_return_minus_paper_p"] == pytest.approx(
+        stats.ttest_ind([5.0, 9.0, 7.0], [1.0, 3.0, 2.0], equal_var=False).pvalue)
+    family = [(r, k) for r in table.values() for k in ("final_return", "goal_fraction") if r["variant"] != "paper"]
+    assert {r["family_size"] for r in table.values()} == {4} and len(family) == 4  # 2 reads x 2 metrics
+    np.testing.assert_allclose([r[f"{k}_minus_paper_holm_p"] for r, k in family],
+                               holm([r[f"{k}_minus_paper_p"] for r, k in family]))
+    assert table[("paper", "2x")]["final_return_minus_paper_holm_p"] is None
     assert len({tuple(r) for r in readout.summary(rows)}) == 1  # one set of fields: a CSV
     md = readout.markdown(readout.summary(rows))
     assert "(reference)" in md and "| htron | 2x | 10 per update | 7.0 ± " in md and "| 2/3 |" in md
@@ -88,6 +96,21 @@ def test_per_seed_rows_and_summary_on_hand_made_runs():
         readout.summary([r for r in rows if r["variant"] != "paper"])
     with pytest.raises(ValueError, match="needs 10..20"):
         readout.per_seed_rows(runs, results, (("3x", 30),), last=10)
+
+
+def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
+    import json
+    import os
+    import shutil
+
+    from experiments.ablation.__main__ import main
+
+    shutil.copy(os.path.join("results", "ablation", "per_seed.csv"), tmp_path / "per_seed.csv")
+    main(["--readout-only", "--out", str(tmp_path)])
+    for name in ("summary.csv", "summary.md"):
+        with open(os.path.join("results", "ablation", name)) as f:
+            assert (tmp_path / name).read_text() == f.read(), name
+    assert json.loads((tmp_path / "readout_manifest.json").read_text())["config"]["readout_only"] is True
 
 
 def test_cli_help_and_bad_jobs():

@@ -1,31 +1,35 @@
-"""The verdict's read-outs (issue 18 part 3, protocol amendment 8) on hand-made inputs: Welch
-intervals against scipy, the best-Gaussian rule, the differences, the prefix check and the cells."""
+"""The verdict's read-outs (protocol amendments 8 and 10) on hand-made inputs: Welch intervals
+against scipy, the held-out best-Gaussian rule, the differences with Holm's reading, the prefix
+check, the cells, and the read-out-only path against the committed tables."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from experiments.common.stats import welch_diff_ci95
+from experiments.common.stats import holm, resolvable_difference, welch_diff_ci95
 from experiments.verdict import cells as c
 from experiments.verdict import readout
 
 
-def test_welch_interval_matches_scipy_and_resolution_is_2_8_standard_errors():
+def test_welch_interval_matches_scipy_and_resolution_is_the_t_based_power_rule():
     a, b = [3.0, 5.0, 4.0, 8.0, 6.0], [1.0, 2.0, 2.5, 1.5]
     w = welch_diff_ci95(a, b)
     ref = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
     se = math.sqrt(np.var(a, ddof=1) / 5 + np.var(b, ddof=1) / 4)  # by hand
     assert w["diff"] == pytest.approx(5.2 - 1.75)
     assert (w["low"], w["high"]) == pytest.approx((ref.low, ref.high))
-    assert w["se"] == pytest.approx(se) and w["resolvable"] == pytest.approx(2.8 * se)
     va, vb = np.var(a, ddof=1) / 5, np.var(b, ddof=1) / 4
     assert w["dof"] == pytest.approx((va + vb) ** 2 / (va**2 / 4 + vb**2 / 3))
+    assert w["se"] == pytest.approx(se) and w["resolvable"] == pytest.approx(resolvable_difference(se, w["dof"]))
+    approx = stats.t.ppf(0.975, w["dof"]) + stats.t.ppf(0.80, w["dof"])  # t quantiles, not 2.8
+    assert w["resolvable"] / se == pytest.approx(approx, rel=0.02) and w["resolvable"] > 3.0 * se
 
 
 def test_welch_of_two_constant_samples_is_the_point_itself():
@@ -98,7 +102,19 @@ def test_per_seed_rows_average_the_last_20_episodes_before_each_read():
         readout.per_seed_rows(c.Cell("x", "r", "goal", (), (("9x", 60),)), [fake("htron", ret)])
 
 
-def test_differences_pick_the_best_gaussian_by_mean_return_and_compare_reinforce_too():
+def test_held_out_ranking_orders_the_gaussians_by_their_tuning_return_at_the_kept_rate():
+    tuning = {"methods": {"reinforce": {"learning_rate": 0.001, "by_learning_rate": {"0.001": [0, 5.0], "0.003": [0, 99.0]}},
+                          "ppo": {"learning_rate": 0.0009, "by_learning_rate": {"0.0009": [0, 7.0]}},
+                          "trpo": {"learning_rate": 0.001, "by_learning_rate": {"0.001": [0, 6.0]}},
+                          "htron": {"learning_rate": 0.001, "by_learning_rate": {"0.001": [0, 1e9]}}}}
+    assert readout.held_out_ranking(tuning) == ("ppo", "trpo", "reinforce")  # not reinforce's 99 at another rate
+    del tuning["methods"]["trpo"]
+    with pytest.raises(ValueError, match="no 'trpo'"):
+        readout.held_out_ranking(tuning)
+    assert readout.load_ranking() == ("ppo", "trpo", "reinforce")  # the committed tuning runs, seeds 100-105
+
+
+def test_differences_take_the_held_out_best_gaussian_and_report_the_same_seed_one():
     cell = c.Cell("fig2/goal", "chosen", "goal", (), (("1x", 20),))
     seeds = 3
     results = []
@@ -108,8 +124,12 @@ def test_differences_pick_the_best_gaussian_by_mean_return_and_compare_reinforce
         r = fake(method, np.repeat(np.asarray(v)[:, None], 20, 1), np.full((seeds, 20), g))
         results.append(r)
     rows = readout.per_seed_rows(cell, results)
-    assert readout.best_gaussian(rows) == "ppo"
-    diffs = {(d["comparison"], d["metric"]): d for d in readout.differences(rows)}
+    assert readout.best_gaussian(rows) == "ppo" and readout.best_gaussian(rows, ("trpo", "ppo")) == "trpo"
+    held_out = {(d["comparison"], d["metric"]): d for d in readout.differences(rows, ("trpo", "ppo", "reinforce"))}
+    assert held_out[("htron - best gaussian", "return")]["baseline"] == "trpo"
+    assert held_out[("htron - best gaussian", "return")]["same_seed_baseline"] == "ppo"
+    assert held_out[("htron - best gaussian", "return")]["diff"] == pytest.approx(2.0 - 5.0)
+    diffs = {(d["comparison"], d["metric"]): d for d in readout.differences(rows, ("ppo", "trpo", "reinforce"))}
     assert diffs[("htron - best gaussian", "return")]["baseline"] == "ppo"
     assert diffs[("htron - best gaussian", "return")]["diff"] == pytest.approx(2.0 - 12.0)
     assert diffs[("htron - best gaussian", "goal rate")]["diff"] == pytest.approx(0.1 - 0.5)
@@ -117,8 +137,13 @@ def test_differences_pick_the_best_gaussian_by_mean_return_and_compare_reinforce
     ref = stats.ttest_ind([1, 2, 3], [0, 1, 2], equal_var=False).confidence_interval(0.95)
     assert r["diff"] == pytest.approx(1.0) and (r["low"], r["high"]) == pytest.approx((ref.low, ref.high))
     assert not r["excludes_zero"] and diffs[("htron - best gaussian", "return")]["excludes_zero"]
-    md = readout.markdown(readout.differences(rows))
-    assert "Gaussian (ppo)" in md and "| +10.0 [+10.0, +10.0] (0.0) pp |" in md  # goal rate vs Reinforce
+    assert r["p_value"] == pytest.approx(stats.ttest_ind([1, 2, 3], [0, 1, 2], equal_var=False).pvalue)
+    d = list(diffs.values())
+    np.testing.assert_allclose([x["holm_p"] for x in d], holm([x["p_value"] for x in d]))
+    assert {x["family_size"] for x in d} == {4} and [x["holm_rejects"] for x in d] == [x["holm_p"] <= 0.05 for x in d]
+    md = readout.markdown(readout.differences(rows, ("ppo", "trpo", "reinforce")))
+    assert "Gaussian (ppo)" in md and "| +10.0 [+10.0, +10.0] (0.0) pp | 0 * |" in md  # goal rate vs Reinforce
+    assert "over all 4 read-outs" in md
 
 
 def test_prefix_check_finds_identical_prefixes_and_reports_a_difference():
@@ -136,4 +161,19 @@ def test_cli_help_and_bad_jobs():
     with pytest.raises(SystemExit) as e:
         parse_args(["--jobs", "0"])
     assert e.value.code == 2
-    assert parse_args(["--quick"]).quick
+    assert parse_args(["--quick"]).quick and parse_args(["--readout-only"]).readout_only
+
+
+def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
+    import shutil
+
+    from experiments.verdict.__main__ import main
+
+    for name in ("per_seed.csv", "manifest.json"):
+        shutil.copy(os.path.join("results", "verdict", name), tmp_path / name)
+    main(["--readout-only", "--out", str(tmp_path)])
+    for name in ("differences.csv", "differences.md"):
+        with open(os.path.join("results", "verdict", name)) as f:
+            assert (tmp_path / name).read_text() == f.read(), name
+    record = json.loads((tmp_path / "readout_manifest.json").read_text())
+    assert record["config"]["readout_only"] is True and record["seeds"] == list(range(20))

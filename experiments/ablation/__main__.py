@@ -1,11 +1,14 @@
-"""CLI of the learning ablation: `python -m experiments.ablation [--quick] [--jobs N]` (make reproduce-ablation).
+"""CLI of the learning ablation: `python -m experiments.ablation [--quick] [--jobs N] [--readout-only]`
+(make reproduce-ablation).
 
 Trains amendment 9's runs (experiments/ablation/cells.py: HTRON and Reinforce, each as the paper
 writes it, with a per-episode return normalisation, with 10 episodes per update, and with both;
 1200 episodes each on the calibrated goal scene), checkpointed under results/checkpoints (rerun
 to resume), then writes per_seed.csv, summary.csv, summary.md, curves.png and manifest.json to
 results/ablation/ (results/quick/ablation/ with --quick: a smoke test, not evidence).
-These are ablations, not the paper's method.
+These are ablations, not the paper's method. --readout-only trains nothing: it recomputes
+summary.csv and summary.md from the folder's per_seed.csv and records that in
+readout_manifest.json (curves.png needs the per-episode runs and is left as it is).
 """
 
 from __future__ import annotations
@@ -16,18 +19,46 @@ import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli
+from experiments.common.cli import experiment_parser
 
 TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
 
 
-parse_args = experiment_cli("python -m experiments.ablation",
-                            __doc__, "ablation", "2 seeds, 100 episodes read at 10/30/100: a smoke test")
+def parse_args(argv=None):
+    p = experiment_parser("python -m experiments.ablation", __doc__, "ablation",
+                          "2 seeds, 100 episodes read at 10/30/100: a smoke test")
+    p.add_argument("--readout-only", action="store_true",
+                   help="train nothing: recompute summary.csv and summary.md from the folder's per_seed.csv")
+    return p.parse_args(argv)
+
+
+def readout_only(folder):
+    from experiments.ablation import readout
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, device_description
+    from experiments.common.provenance import manifest
+
+    t0 = time.time()
+    rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
+    table = readout.summary(rows)
+    md = readout.markdown(table)
+    atomic_write_csv(os.path.join(folder, "summary.csv"), table)
+    atomic_write_text(os.path.join(folder, "summary.md"), md)
+    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
+        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
+                "what": "ablation, not the paper's method", "protocol": "results/study/protocol.md (amendments 9 and 10)",
+                "inputs": [os.path.join(folder, "per_seed.csv")]},
+        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
+        device=device_description(with_jax=False), outputs=["summary.csv", "summary.md"]))
+    print(md)
 
 
 def main(argv=None):
     args = parse_args(argv)
+    from experiments.common.cli import output_folder
+
+    if args.readout_only:
+        return readout_only(output_folder(args, "ablation"))
     from experiments.ablation import cells as c, readout
     from experiments.common.cli import output_folder
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
@@ -54,7 +85,7 @@ def main(argv=None):
     atomic_write_text(os.path.join(folder, "summary.md"), md)
     readout.plot(runs, flat, size["last"], os.path.join(folder, "curves.png"), TITLE)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"protocol": "results/study/protocol.md (amendment 9)", "what": "ablation, not the paper's method",
+        config={"protocol": "results/study/protocol.md (amendments 9 and 10)", "what": "ablation, not the paper's method",
                 "quick": args.quick, "jobs": args.jobs, "last_episodes": size["last"], "sigma": c.SIGMA,
                 "preset": c.PRESET, "scenario": c.SCENARIO, "reads": dict(reads),
                 "variants": {v: {"episodes_per_update": k, "return_normalisation": n} for v, (k, n) in c.VARIANTS.items()},

@@ -1,9 +1,11 @@
-"""Amendment 9's read-outs: per seed, per variant, and each variant minus the paper's variant.
+"""The ablation's read-outs (protocol amendments 9 and 10): per seed, per variant, and each
+variant minus the paper's variant.
 
 Per (method, variant, read, seed): the mean return and goal fraction (`success`) of the LAST
 episodes before the read, and whether the seed reached the goal in any training episode up to
 it. Per (method, variant, read): the variant minus the paper variant of the same method, the
-difference of seed means with a 95 % Welch interval and 2.8 standard errors resolvable.
+difference of seed means with a 95 % Welch interval, the smallest difference the seeds resolve
+(80 % power, two-sided 5 %), the Welch p-value and its Holm adjustment over every such read-out.
 """
 
 from __future__ import annotations
@@ -14,11 +16,13 @@ import os
 import numpy as np
 
 from experiments.ablation.cells import REFERENCE
-from experiments.common.stats import mean_ci95, welch_diff_ci95
+from experiments.common.stats import ALPHA, holm, mean_ci95, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
 
 METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
 BUDGET_CURVES = os.path.join("results", "calibrated", "budget", "curves.csv")  # Fig. 2's 10x cell, 6 seeds
+PER_SEED_TYPES = dict(episodes=int, seed=int, final_return=float, goal_fraction=float, goal_episodes=int,
+                      reached_goal=lambda v: {"True": True, "False": False}[v])
 
 
 def reference_check(runs, results, path: str = BUDGET_CURVES) -> dict:
@@ -66,6 +70,15 @@ def per_seed_rows(runs, results, reads, last: int) -> list:
     return rows
 
 
+def load_per_seed(path: str) -> list:
+    """per_seed.csv's rows, typed as per_seed_rows writes them."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"load_per_seed: {path} has no rows")
+    return [{k: PER_SEED_TYPES.get(k, str)(v) for k, v in row.items()} for row in rows]
+
+
 def _group(rows):
     out = {}
     for row in rows:
@@ -75,8 +88,9 @@ def _group(rows):
 
 def summary(rows) -> list:
     """One row per (method, read, variant): seed means with 95 % t half-widths, seeds that ever
-    reached the goal, and the variant minus the paper variant (Welch) in return and goal rate
-    (None in the paper variant's own row: every row has the same fields, for the CSV)."""
+    reached the goal, and the variant minus the paper variant (Welch) in return and goal rate,
+    with p-values Holm-adjusted over every variant's read-outs (None in the paper variant's own
+    row: every row has the same fields, for the CSV)."""
     groups, out = _group(rows), []
     for (method, read, variant), group in groups.items():
         ref = groups.get((method, read, REFERENCE))
@@ -91,24 +105,43 @@ def summary(rows) -> list:
             row[f"{key}_mean"], row[f"{key}_ci95"] = float(mean), float(half)
             w = welch_diff_ci95(values, [r[key] for r in ref]) if variant != REFERENCE else {}
             row.update({f"{key}_minus_paper": w.get("diff"), f"{key}_minus_paper_low": w.get("low"),
-                        f"{key}_minus_paper_high": w.get("high"), f"{key}_resolvable": w.get("resolvable")})
+                        f"{key}_minus_paper_high": w.get("high"), f"{key}_resolvable": w.get("resolvable"),
+                        f"{key}_minus_paper_p": w.get("p_value")})
         out.append(row)
+    cells = [(row, key) for row in out for key, _ in METRICS if row["variant"] != REFERENCE]
+    adjusted = holm([row[f"{key}_minus_paper_p"] for row, key in cells]) if cells else []
+    for row in out:
+        for key, _ in METRICS:
+            row[f"{key}_minus_paper_holm_p"] = row[f"{key}_minus_paper_holm_rejects"] = None
+    for (row, key), p in zip(cells, adjusted):
+        row[f"{key}_minus_paper_holm_p"], row[f"{key}_minus_paper_holm_rejects"] = float(p), bool(p <= ALPHA)
+    for row in out:
+        row["family_size"] = len(cells)
     return out
 
 
 def markdown(table) -> str:
-    """The summary as a README table: return and goal rate, and the difference from the paper variant."""
-    lines = ["| method | read | variant | return | minus paper [95 % CI] | goal rate | minus paper [95 % CI] | "
-             "seeds ever at goal |", "|---|---|---|---|---|---|---|---|"]
+    """The summary as a table under a caption: return and goal rate, and the difference from the
+    paper variant with its resolvable difference and Holm-adjusted p."""
+    n = table[0]["family_size"] if table else 0
+    lines = ["Seed means ± 95 % t half-width over seeds; minus paper: difference of seed means [95 % Welch "
+             "t-interval] (resolves: the smallest true difference a 5 % two-sided Welch test detects with 80 % "
+             f"power; Holm p: the Welch p-value adjusted over all {n} variant read-outs, * when <= 0.05).", "",
+             "| method | read | variant | return | minus paper [95 % CI] (resolves; Holm p) | goal rate | "
+             "minus paper [95 % CI] (resolves; Holm p) | seeds ever at goal |", "|---|---|---|---|---|---|---|---|"]
     for r in table:
+        pp = "" if r["variant"] == REFERENCE else " pp"
+
         def diff(key, scale, digits):
             if r["variant"] == REFERENCE:
                 return "(reference)"
+            star = " *" if r[f"{key}_minus_paper_holm_rejects"] else ""
             return (f"{scale * r[f'{key}_minus_paper']:+.{digits}f} [{scale * r[f'{key}_minus_paper_low']:+.{digits}f}, "
-                    f"{scale * r[f'{key}_minus_paper_high']:+.{digits}f}]")
+                    f"{scale * r[f'{key}_minus_paper_high']:+.{digits}f}] ({scale * r[f'{key}_resolvable']:.{digits}f}; "
+                    f"{r[f'{key}_minus_paper_holm_p']:.2g}{star})")
         lines.append(f"| {r['method']} | {r['read']} | {r['variant']} | {r['final_return_mean']:.1f} "
                      f"± {r['final_return_ci95']:.1f} | {diff('final_return', 1, 1)} | "
-                     f"{100 * r['goal_fraction_mean']:.1f} % | {diff('goal_fraction', 100, 1)} pp | "
+                     f"{100 * r['goal_fraction_mean']:.1f} % | {diff('goal_fraction', 100, 1)}{pp} | "
                      f"{r['seeds_reaching_goal']}/{r['n_seeds']} |")
     return "\n".join(lines) + "\n"
 

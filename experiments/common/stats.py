@@ -1,6 +1,8 @@
-"""The statistics behind every published curve, band and Table 1 cell: a trailing moving
-average, the mean with its 95% Student-t confidence half-width over seeds, and the 95% Wilson
-score interval of a rate."""
+"""The statistics behind every published curve, band, table cell and verdict: a trailing moving
+average, means with Student-t intervals over seeds, Wilson intervals of rates (and Newcombe's of
+their difference), the seed-cluster bootstrap of a rate, Welch differences with their p-value,
+power-based resolvable difference and equivalence (TOST) reading, and Holm's family-wise
+adjustment. Seeds, not episodes, are the independent units of a trained policy."""
 
 from __future__ import annotations
 
@@ -37,10 +39,12 @@ def mean_ci95(x):
 
 
 Z975 = 1.959963984540054  # standard normal 97.5% quantile
+ALPHA, POWER = 0.05, 0.80  # what "resolvable" means: two-sided 5 % test, 80 % power
 
 
-def wilson_ci95(successes, n):
-    """95% Wilson score interval (low, high) of a rate: `successes` of `n` independent trials.
+def wilson_interval(successes, n, z=Z975):
+    """Wilson score interval (low, high) of a rate: `successes` of `n` independent trials, at
+    the two-sided level of normal quantile `z` (1.96: 95 %).
 
     Unlike the normal approximation it stays inside [0, 1] and has non-zero width at 0 or n
     successes (Wilson 1927; Brown, Cai & DasGupta 2001)."""
@@ -48,19 +52,83 @@ def wilson_ci95(successes, n):
     if np.any(trials < 1) or np.any(k < 0) or np.any(k > trials) or not np.all(np.isfinite(k)):
         raise ValueError(f"wilson_ci95: need 0 <= successes <= n and n >= 1, got successes={successes!r}, n={n!r}")
     n = trials
-    p, z2 = k / n, Z975**2
+    p, z2 = k / n, z**2
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = Z975 * np.sqrt(p * (1 - p) / n + z2 / (4 * n**2)) / (1 + z2 / n)
+    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n**2)) / (1 + z2 / n)
     return centre - half, centre + half
 
 
-def welch_diff_ci95(a, b):
-    """mean(a) - mean(b) with its 95% Welch t-interval, for two independent samples of seeds
-    (unequal variances; Welch 1947, Satterthwaite degrees of freedom), as a dict: diff, low,
-    high, se (the standard error of the difference), dof, and `resolvable` = 2.8 se, the
-    smallest true difference these sample sizes detect at 80% power and 5% two-sided
-    (z 1.96 + 0.84; protocol amendment 8). Two constant samples have se 0: the interval is the
-    point itself and dof is n_a + n_b - 2 (no spread to estimate, nothing undefined)."""
+def wilson_ci95(successes, n):
+    """95 % Wilson score interval (low, high): wilson_interval at z = 1.96."""
+    return wilson_interval(successes, n)
+
+
+def newcombe_diff(k1, n1, k2, n2, level=0.95):
+    """k1/n1 - k2/n2 and its hybrid score interval (Newcombe 1998, method 10) for two
+    independent rates: (diff, low, high), built from each rate's Wilson interval."""
+    from scipy import stats
+
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    p1, p2 = k1 / n1, k2 / n2
+    (l1, u1), (l2, u2) = wilson_interval(k1, n1, z), wilson_interval(k2, n2, z)
+    d = p1 - p2
+    return (float(d), float(d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2)),
+            float(d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2)))
+
+
+def cluster_bootstrap_rate(hits, trials, n_resamples=10_000, seed=0, level=0.95):
+    """Percentile interval (low, high) of a pooled rate sum(hits) / sum(trials) when whole
+    seeds (clusters: one trained policy's episodes) are resampled with replacement. `hits`,
+    `trials`: per-seed counts. Deterministic (numpy default_rng(seed)); vectorised over resamples."""
+    k, n = np.asarray(hits, float), np.asarray(trials, float)
+    if k.ndim != 1 or k.shape != n.shape or k.size < 2 or np.any(n < 1) or np.any(k < 0) or np.any(k > n):
+        raise ValueError(f"cluster_bootstrap_rate: need per-seed counts of >= 2 seeds, 0 <= hits <= trials, "
+                         f"got hits={np.asarray(hits).tolist()}, trials={np.asarray(trials).tolist()}")
+    idx = np.random.default_rng(seed).integers(0, k.size, size=(n_resamples, k.size))
+    rates = k[idx].sum(1) / n[idx].sum(1)
+    low, high = np.quantile(rates, [(1 - level) / 2, (1 + level) / 2])
+    return float(low), float(high)
+
+
+def resolvable_difference(se, dof, alpha=ALPHA, power=POWER):
+    """The smallest true difference a two-sided Welch t-test at `alpha` detects with `power`,
+    taking the standard error `se` and `dof` as the truth: delta with P(|T| > t(1 - alpha/2,
+    dof)) = power, T noncentral t (dof, delta / se). About (t(1 - alpha/2) + t(power)) se."""
+    from scipy import optimize, stats
+
+    if not (se >= 0 and dof > 0 and 0 < alpha < 1 and alpha < power < 1):
+        raise ValueError(f"resolvable_difference: need se >= 0, dof > 0, 0 < alpha < power < 1, "
+                         f"got se={se!r}, dof={dof!r}, alpha={alpha!r}, power={power!r}")
+    if se == 0:
+        return 0.0
+    crit = stats.t.ppf(1 - alpha / 2, dof)
+
+    def shortfall(nc):
+        return stats.nct.sf(crit, dof, nc) + np.nan_to_num(stats.nct.cdf(-crit, dof, nc)) - power
+
+    return float(optimize.brentq(shortfall, 0.0, crit + 6.0, xtol=1e-10) * se)
+
+
+def holm(p_values):
+    """Holm-Bonferroni adjusted p-values (Holm 1979), in the input order: a read-out rejects
+    at family-wise level alpha when its adjusted p <= alpha."""
+    p = np.asarray(p_values, float)
+    if p.ndim != 1 or np.any(~np.isfinite(p)) or np.any((p < 0) | (p > 1)):
+        raise ValueError(f"holm: need a 1-D list of p-values in [0, 1], got {np.asarray(p_values).tolist()}")
+    order = np.argsort(p, kind="stable")
+    stepped = np.maximum.accumulate((p.size - np.arange(p.size)) * p[order])
+    out = np.empty_like(p)
+    out[order] = np.minimum(stepped, 1.0)
+    return out
+
+
+def welch_diff_ci95(a, b, level=0.95):
+    """mean(a) - mean(b) with its Welch t-interval (95 % unless `level`), for two independent
+    samples of seeds (unequal variances; Welch 1947, Satterthwaite degrees of freedom), as a
+    dict: diff, low, high, se (of the difference), dof, p_value (two-sided, H0: no difference)
+    and `resolvable` (resolvable_difference: 80 % power at two-sided 5 %). Two constant samples
+    have se 0: the interval is the point itself, dof is n_a + n_b - 2, and p is 1 if they are
+    equal, 0 if not (no spread to estimate, nothing undefined)."""
     from scipy import stats
 
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -75,6 +143,34 @@ def welch_diff_ci95(a, b):
         dof = float(a.size + b.size - 2)
     else:
         dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
-    half = float(stats.t.ppf(0.975, dof) * se)
-    return {"diff": diff, "low": diff - half, "high": diff + half, "se": se, "dof": float(dof),
-            "resolvable": 2.8 * se}
+    half = float(stats.t.ppf(0.5 + level / 2, dof) * se)
+    p = (1.0 if diff == 0 else 0.0) if se == 0 else float(2 * stats.t.sf(abs(diff) / se, dof))
+    return {"diff": diff, "low": diff - half, "high": diff + half, "se": se, "dof": float(dof), "p_value": p,
+            "resolvable": resolvable_difference(se, dof)}
+
+
+def equivalence(low90, high90, low95, high95, margin):
+    """The engines' reading of a difference (protocol amendment 10): "equivalent within margin"
+    when the 90 % interval (TOST at 5 % per side) lies inside +-margin, else "different" when
+    the 95 % interval excludes 0, else "undetermined" (a zero-width interval too)."""
+    if not margin > 0:
+        raise ValueError(f"equivalence: margin must be > 0, got {margin!r}")
+    if high90 - low90 <= 0:
+        return "undetermined"
+    if -margin < low90 and high90 < margin:
+        return "equivalent within margin"
+    return "different" if low95 > 0 or high95 < 0 else "undetermined"
+
+
+def seeds_for_equivalence(sd_a, sd_b, margin, power=0.80, alpha=ALPHA, most=100_000):
+    """Seeds per arm at which a Welch TOST at `alpha` passes `margin` with `power` if the true
+    difference is 0 and the per-seed SDs are `sd_a`, `sd_b`: the smallest n with
+    (t(1 - alpha) + t(1 - (1 - power) / 2)) sqrt((sd_a^2 + sd_b^2) / n) <= margin, dof 2n - 2."""
+    from scipy import stats
+
+    var = sd_a**2 + sd_b**2
+    for n in range(2, most + 1):
+        dof = 2 * n - 2
+        if (stats.t.ppf(1 - alpha, dof) + stats.t.ppf(1 - (1 - power) / 2, dof)) * math.sqrt(var / n) <= margin:
+            return n
+    raise ValueError(f"seeds_for_equivalence: more than {most} seeds per arm (sd {sd_a}, {sd_b}, margin {margin})")

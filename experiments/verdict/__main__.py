@@ -1,30 +1,80 @@
-"""CLI of the verdict at 20 seeds: `python -m experiments.verdict [--quick] [--jobs N]` (make reproduce-verdict).
+"""CLI of the verdict at 20 seeds: `python -m experiments.verdict [--quick] [--jobs N] [--readout-only]`
+(make reproduce-verdict).
 
 Trains every cell of protocol amendment 8 (experiments/verdict/cells.py), one joint program
 each, checkpointed under results/checkpoints (rerun the same command to resume), then writes
 per_seed.csv, differences.csv, differences.md, verdict.png and manifest.json to results/verdict/
-(results/quick/verdict/ with --quick, a smoke test, not evidence).
+(results/quick/verdict/ with --quick, a smoke test, not evidence). --readout-only trains
+nothing: it recomputes differences.csv, differences.md and verdict.png from the folder's
+per_seed.csv (and the prefix check from its manifest.json) and records that in
+readout_manifest.json.
 """
 
 from __future__ import annotations
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 
+import json
 import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli
+from experiments.common.cli import experiment_parser
+
+OUTPUTS = ["differences.csv", "differences.md", "verdict.png"]
 
 
-parse_args = experiment_cli("python -m experiments.verdict",
-                            __doc__, "verdict", "2 seeds, 4-episode cells (budget 40): a smoke test")
+def parse_args(argv=None):
+    p = experiment_parser("python -m experiments.verdict", __doc__, "verdict",
+                          "2 seeds, 4-episode cells (budget 40): a smoke test")
+    p.add_argument("--readout-only", action="store_true",
+                   help="train nothing: recompute the tables from the folder's per_seed.csv")
+    return p.parse_args(argv)
+
+
+def write_tables(folder, rows, check):
+    """differences.csv/.md and verdict.png from the per-seed rows; returns the markdown."""
+    from experiments.common.provenance import atomic_write_csv, atomic_write_text
+    from experiments.verdict import readout
+
+    diffs = readout.differences(rows, readout.load_ranking())
+    for d in diffs:
+        d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
+    md = readout.markdown(diffs)  # every read-out computed before the first file is written
+    os.makedirs(folder, exist_ok=True)
+    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
+    atomic_write_text(os.path.join(folder, "differences.md"), md)
+    readout.plot(diffs, os.path.join(folder, "verdict.png"))
+    return md
+
+
+def readout_only(folder):
+    from experiments.common.provenance import atomic_write_json, device_description, manifest
+    from experiments.verdict import readout
+
+    t0 = time.time()
+    rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
+    with open(os.path.join(folder, "manifest.json")) as f:
+        check = json.load(f)["prefix_check"]
+    md = write_tables(folder, rows, check)
+    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
+        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
+                "protocol": "results/study/protocol.md (amendments 8 and 10)",
+                "inputs": [os.path.join(folder, "per_seed.csv"), os.path.join(folder, "manifest.json"), readout.TUNING],
+                "best_gaussian_ranking": list(readout.load_ranking())},
+        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
+        device=device_description(with_jax=False), outputs=OUTPUTS))
+    print(md)
 
 
 def main(argv=None):
     args = parse_args(argv)
     from experiments.common.cli import output_folder
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+
+    folder = output_folder(args, "verdict")
+    if args.readout_only:
+        return readout_only(folder)
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
     from experiments.paper.settings import checkpoint_dir
     from experiments.sweeps.joint import run_joint_programs
     from experiments.verdict import cells as c
@@ -35,22 +85,15 @@ def main(argv=None):
         cells = c.make_cells(args.quick)
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
-    folder = output_folder(args, "verdict")
     size = c.QUICK if args.quick else c.FULL
     results = run_joint_programs({cell.name: cell.specs for cell in cells}, checkpoint_dir(), args.jobs)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
-    diffs = readout.differences(rows)
-    for d in diffs:
-        d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
-    os.makedirs(folder, exist_ok=True)
+    md = write_tables(folder, rows, check)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
-    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
-    atomic_write_text(os.path.join(folder, "differences.md"), readout.markdown(diffs))
-    readout.plot(diffs, os.path.join(folder, "verdict.png"))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"protocol": "results/study/protocol.md (amendment 8)", "quick": args.quick, "jobs": args.jobs,
+        config={"protocol": "results/study/protocol.md (amendments 8 and 10)", "quick": args.quick, "jobs": args.jobs,
                 "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
                 "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
                                       "run_keys": {s.method: s.key() for s in cell.specs},
@@ -60,8 +103,8 @@ def main(argv=None):
         seeds=size["seeds"], wall_time_s=time.time() - t0, prefix_check=check,
         train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in results.items()},
         resumed_updates={name: r[0].resumed_from for name, r in results.items()},
-        outputs=["per_seed.csv", "differences.csv", "differences.md", "verdict.png"]))
-    print(readout.markdown(diffs))
+        outputs=["per_seed.csv", *OUTPUTS]))
+    print(md)
     if not check["identical"]:
         print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "
               "the budget cell's 1x/3x reads are flagged FAILED in differences.csv", file=sys.stderr)

@@ -1,22 +1,30 @@
-"""Amendment 8's read-outs, from per-episode training metrics to the verdict's differences.
+"""The verdict's read-outs (protocol amendments 8 and 10), from per-episode training metrics to
+the differences.
 
 Per seed: the mean return and the goal-reaching fraction (`success`) of the LAST episodes
 before each read. Per (cell, read): (a) HTRON minus the best Gaussian baseline (of Reinforce,
-PPO and TRPO, the one with the highest mean return in that cell and read; its goal fraction is
-compared too) and (b) HTRON minus Reinforce, each the difference of seed means with a 95 %
-Welch interval and the smallest difference the seeds resolve (2.8 standard errors).
+PPO and TRPO, the one with the highest mean return on the held-out tuning seeds, so the
+baseline is not picked on the seeds it is compared on) and (b) HTRON minus Reinforce, each the
+difference of seed means with a 95 % Welch interval, the smallest difference the seeds resolve
+(80 % power, two-sided 5 %), the Welch p-value and its Holm adjustment over every read-out.
 """
 
 from __future__ import annotations
 
+import csv
+import json
+import os
+
 import numpy as np
 
-from experiments.common.stats import welch_diff_ci95
+from experiments.common.stats import ALPHA, holm, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
 
 LAST = 20
 GAUSSIAN = ("reinforce", "ppo", "trpo")
 METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
+TUNING = os.path.join("results", "study", "tuning.json")  # seeds 100-105: never reported, never read here
+PER_SEED_TYPES = dict(episodes=int, seed=int, final_return=float, goal_fraction=float)
 
 
 def per_seed_rows(cell, results, last: int = LAST) -> list:
@@ -43,17 +51,42 @@ def _by_method(rows):
     return {m: sorted(v, key=lambda r: r["seed"]) for m, v in out.items()}
 
 
-def best_gaussian(rows) -> str:
-    """The Gaussian baseline with the highest mean final return among `rows` (one cell and read)."""
+def held_out_ranking(tuning: dict) -> tuple:
+    """GAUSSIAN ordered by mean last-20 return on the tuning seeds, each at its kept learning
+    rate (`tuning`: results/study/tuning.json's contents), best first (amendment 10)."""
+    def kept_return(method):
+        m = tuning["methods"].get(method)
+        if m is None:
+            raise ValueError(f"held_out_ranking: the tuning runs have no {method!r}; re-run `make study`")
+        for lr, (_, ret) in m["by_learning_rate"].items():
+            if float(lr) == float(m["learning_rate"]):
+                return ret
+        raise ValueError(f"held_out_ranking: {method}'s kept learning rate {m['learning_rate']} has no tuning run")
+
+    return tuple(sorted(GAUSSIAN, key=kept_return, reverse=True))
+
+
+def load_ranking(path: str = TUNING) -> tuple:
+    with open(path) as f:
+        return held_out_ranking(json.load(f))
+
+
+def best_gaussian(rows, ranking=None) -> str:
+    """The best Gaussian baseline among `rows` (one cell and read): the first of `ranking` (the
+    held-out one) trained there; with no ranking, the highest mean final return in `rows`
+    themselves (the same-seed choice, reported beside the held-out one)."""
     by = _by_method(rows)
     present = [m for m in GAUSSIAN if m in by]
     if not present:
         raise ValueError(f"best_gaussian: no Gaussian baseline among {sorted(by)}")
+    if ranking is not None:
+        return next(m for m in ranking if m in by)
     return max(present, key=lambda m: np.mean([r["final_return"] for r in by[m]]))
 
 
-def differences(rows) -> list:
-    """One row per (cell, read, comparison, metric): HTRON minus the other method, Welch 95 %."""
+def differences(rows, ranking) -> list:
+    """One row per (cell, read, comparison, metric): HTRON minus the other method, Welch 95 %,
+    with Holm's adjustment of the p-values over every row (the verdict's family)."""
     groups = {}
     for row in rows:
         groups.setdefault((row["cell"], row["read"]), []).append(row)
@@ -62,7 +95,7 @@ def differences(rows) -> list:
         by = _by_method(group)
         if "htron" not in by:
             raise ValueError(f"differences: cell {cell} read {read} has no HTRON rows")
-        best = best_gaussian(group)
+        best, same_seed = best_gaussian(group, ranking), best_gaussian(group)
         for comparison, other in (("htron - best gaussian", best), ("htron - reinforce", "reinforce")):
             for key, name in METRICS:
                 a = [r[key] for r in by["htron"]]
@@ -71,8 +104,20 @@ def differences(rows) -> list:
                 out.append(dict(cell=cell, reading=group[0]["reading"], read=read, comparison=comparison,
                                 baseline=other, metric=name, htron_mean=float(np.mean(a)),
                                 baseline_mean=float(np.mean(b)), n_htron=len(a), n_baseline=len(b), **w,
-                                excludes_zero=bool(w["low"] > 0 or w["high"] < 0)))
+                                excludes_zero=bool(w["low"] > 0 or w["high"] < 0),
+                                same_seed_baseline=same_seed if comparison.endswith("gaussian") else other))
+    for d, p in zip(out, holm([d["p_value"] for d in out])):
+        d.update(holm_p=float(p), holm_rejects=bool(p <= ALPHA), family_size=len(out))
     return out
+
+
+def load_per_seed(path: str) -> list:
+    """per_seed.csv's rows, typed as per_seed_rows writes them."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"load_per_seed: {path} has no rows")
+    return [{k: PER_SEED_TYPES.get(k, str)(v) for k, v in row.items()} for row in rows]
 
 
 def prefix_check(budget_results, short_results, episodes: int) -> dict:
@@ -93,9 +138,15 @@ def prefix_check(budget_results, short_results, episodes: int) -> dict:
 
 
 def markdown(diffs) -> str:
-    """The differences as a table for the README (return and goal rate side by side)."""
-    lines = ["| cell | read | comparison | return: HTRON - other [95 % CI] (resolves) | "
-             "goal rate: HTRON - other [95 % CI] (resolves) |", "|---|---|---|---|---|"]
+    """The differences as a table (return and goal rate side by side), under a caption that
+    says what its intervals, "resolves" and Holm's p are."""
+    n = len(diffs)
+    lines = [f"HTRON minus the other method: difference of seed means [95 % Welch t-interval over seeds, per "
+             f"read-out] (resolves: the smallest true difference a 5 % two-sided Welch test detects with 80 % "
+             f"power); Holm p: the Welch p-value adjusted over all {n} read-outs (family-wise 5 %: * when <= 0.05). "
+             "The best Gaussian is chosen on the held-out tuning seeds 100-105.", "",
+             "| cell | read | comparison | return: HTRON - other [95 % CI] (resolves) | Holm p | "
+             "goal rate: HTRON - other [95 % CI] (resolves) | Holm p |", "|---|---|---|---|---|---|---|"]
     rows = {}
     for d in diffs:
         rows.setdefault((d["cell"], d["read"], d["comparison"], d["baseline"]), {})[d["metric"]] = d
@@ -103,8 +154,11 @@ def markdown(diffs) -> str:
         def fmt(d, scale, digits):
             return (f"{scale * d['diff']:+.{digits}f} [{scale * d['low']:+.{digits}f}, {scale * d['high']:+.{digits}f}]"
                     f" ({scale * d['resolvable']:.{digits}f})")
+        def holm_p(d):
+            return f"{d['holm_p']:.2g}" + (" *" if d["holm_rejects"] else "")
         lines.append(f"| {cell} | {read} | {comparison.replace('gaussian', f'Gaussian ({baseline})')} | "
-                     f"{fmt(m['return'], 1, 1)} | {fmt(m['goal rate'], 100, 1)} pp |")
+                     f"{fmt(m['return'], 1, 1)} | {holm_p(m['return'])} | {fmt(m['goal rate'], 100, 1)} pp | "
+                     f"{holm_p(m['goal rate'])} |")
     return "\n".join(lines) + "\n"
 
 
@@ -134,8 +188,8 @@ def plot(diffs, path):
                              for c, r, k, b in labels], fontsize=8)
     axes[0].invert_yaxis()
     n = max(d["n_htron"] for d in diffs)
-    fig.suptitle(f"The verdict at {n} seeds (protocol amendment 8): HTRON minus the best Gaussian baseline (blue) "
-                 "and minus Reinforce (red), differences of seed means, 95 % Welch intervals", fontsize=10)
+    fig.suptitle(f"The verdict at {n} seeds: HTRON minus the best Gaussian baseline (blue; chosen on held-out "
+                 "seeds) and minus Reinforce (red), differences of seed means, 95 % Welch intervals", fontsize=10)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
