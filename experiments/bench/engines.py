@@ -1,34 +1,34 @@
-"""Engines benchmark (issue 16, point 6): the same numbers on either engine. The committed
-results run on MuJoCo C (`backend="c"`); the env's default is MJX (the GPU path). Here the
-paper's own pipeline runs once on each, so a reader can see whether the headline numbers depend
-on which engine stepped the robot.
+"""Engines benchmark: the same numbers on either engine? The committed results run on MuJoCo C
+(`backend="c"`); the env's default is MJX (the GPU path). Here the paper's own pipeline runs once
+on each, and an equivalence test per row (engines_equivalence.py; margins fixed in protocol
+amendment 10) says whether the headline numbers depend on which engine stepped the robot.
 
-    python -m experiments.bench.engines            # full: every scenario, the paper's sizes
-    python -m experiments.bench.engines --quick    # smoke test: goal only, 2 seeds, 5 updates
+    python -m experiments.bench.engines                  # full: every scenario, the paper's sizes
+    python -m experiments.bench.engines --quick          # smoke test: goal only, 2 seeds, 5 updates
+    python -m experiments.bench.engines --readout-only   # re-read engines.json's numbers, run nothing
 
 1. Table 1's planner rows: DWA and Ego-graph, calibrated preset, each scenario, on Table 1's
    episodes (seeds 0-5 x 17, keys PRNGKey(10000 + seed): table1.evaluate_planners), each row
-   through table1.table_row. Success and goal-reached rates with 95 % Wilson intervals, steps.
-   Verdict per row: MJX's rate lies inside C's 95 % interval.
+   through table1.table_row. Success and goal-reached rates with 95 % Wilson intervals, steps,
+   and each episode's outcome per seed (for a paired or clustered read-out).
 2. Fig. 2's goal-reaching curves of PPO and HTRON (calibrated preset, sigma 0.25, seeds 0-5,
    120 updates): Fig. 2's own specs (settings.run_spec) with only the backend replaced, trained
    as one joint program per backend (experiments.sweeps.joint, checkpointed, resumable). Final
-   return (mean of each seed's last 20 episodes), mean and 95 % t-interval over seeds, and the
-   goal fraction of those episodes with the 95 % Wilson interval of the pooled episodes (a rate,
-   treated as Table 1 treats rates: a t-interval over seeds that all score 0 has zero width, so
-   one MJX episode at the goal would fail it; the first full run, at 484b78f, did exactly that);
-   verdict: MJX's number lies inside C's interval. The C curves are Fig. 2's own (same specs; a
-   joint program is bit-identical per spec).
+   return and goal fraction per seed (mean of its last 20 episodes), mean and 95 % t-interval
+   over seeds; the goal fraction also as a pooled rate with its 95 % Wilson interval and a 95 %
+   cluster-bootstrap interval over seeds (a trained policy's episodes are not independent).
+   The C curves are Fig. 2's own (same specs; a joint program is bit-identical per spec).
 
-Writes <out>/engines.json (provenance manifest with every number) and engines.png.
+Writes <out>/engines.json (provenance manifest with every number) and engines.png. The old
+"MJX inside C's interval" check stays in planner_agreement / curve_agreement as a description
+only: it is neither a test of difference nor of equivalence.
 
-Cost on 2 CPU cores, from niced probes at 36380da while another job kept the load at 5-8
-(this process got ~0.7 of a core): planners for 102 episodes, both planners, compiles included,
-C ~50 s (goal) / ~150 s (obstacles, lidar) / ~50 s (terrain), MJX ~200 / ~370 / ~210 s;
-training (6 seeds x PPO + HTRON, 120 updates) C ~100 s (34 s compile, 5.4 s per 10 updates),
-MJX ~480 s (89 s compile, 32 s per 10 updates). Full run ~27 min measured that way: tight for
-`make bench-engines`' 30 min timeout on a loaded box, roughly half on an idle one. --quick:
-214-246 s measured (compiles dominate).
+Cost on 2 CPU cores, from niced probes while another job kept the load at 5-8 (this process got
+~0.7 of a core): planners for 102 episodes, both planners, compiles included, C ~50 s (goal) /
+~150 s (obstacles, lidar) / ~50 s (terrain), MJX ~200 / ~370 / ~210 s; training (6 seeds x PPO
++ HTRON, 120 updates) C ~100 s (34 s compile, 5.4 s per 10 updates), MJX ~480 s (89 s compile,
+32 s per 10 updates). Full run ~27 min measured that way: tight for `make bench-engines`' 30 min
+timeout on a loaded box, roughly half on an idle one. --quick: 214-246 s measured.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import time
 import numpy as np
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-from experiments.common.stats import mean_ci95, smooth, wilson_ci95
+from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
 from experiments.sweeps.runner import per_episode
 
 BACKENDS = ("c", "mjx")
@@ -61,6 +61,8 @@ def parse_args(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="goal scene, 2 seeds, 5 updates, 6 planner episodes")
     p.add_argument("--out", default=None, help=f"output folder (default {OUT_DIR}, {QUICK_OUT_DIR} with --quick)")
+    p.add_argument("--readout-only", action="store_true",
+                   help="run nothing: recompute the equivalence read-outs of <out>/engines.json's numbers")
     args = p.parse_args(argv)
     args.out = args.out or (QUICK_OUT_DIR if args.quick else OUT_DIR)
     return args
@@ -109,7 +111,8 @@ def curve_summary(returns, reached, last=LAST):
     """Final numbers of one method on one backend from its training episodes [seeds, episodes]:
     each seed's mean return and goal fraction over its last `last` episodes, then mean and 95 %
     t half-width over seeds (NaN half-width with one seed); the goal fraction also as a pooled rate
-    over every seed's last episodes, with its 95 % Wilson interval (goal_fraction_wilson95)."""
+    over every seed's last episodes, with its 95 % Wilson interval (goal_fraction_wilson95) and
+    its 95 % cluster-bootstrap interval over seeds (goal_fraction_cluster95; None with one seed)."""
     returns, reached = np.asarray(returns, float), np.asarray(reached, float)
     if returns.ndim != 2 or returns.shape != reached.shape or returns.size == 0:
         raise ValueError(f"curve_summary: need returns and reached [seeds, episodes] of one shape, "
@@ -121,8 +124,17 @@ def curve_summary(returns, reached, last=LAST):
         out.update({name: float(mean), f"{name}_ci95": float(half), f"{name}_per_seed": [round(float(v), 4) for v in per_seed]})
     hits = int((reached[:, -n:] > 0.5).sum())
     out.update(goal_episodes=int(reached[:, -n:].size), goal_hits=hits,
-               goal_fraction_wilson95=[float(v) for v in wilson_ci95(hits, reached[:, -n:].size)])
+               goal_fraction_wilson95=[float(v) for v in wilson_ci95(hits, reached[:, -n:].size)],
+               goal_fraction_cluster95=cluster95((reached[:, -n:] > 0.5).sum(1), n))
     return out
+
+
+def cluster95(hits_per_seed, episodes_per_seed):
+    """The 95 % cluster-bootstrap interval over seeds of a pooled rate (None with one seed)."""
+    hits = np.asarray(hits_per_seed)
+    if hits.size < 2:
+        return None
+    return list(cluster_bootstrap_rate(hits, np.full(hits.size, episodes_per_seed)))
 
 
 def curve_agreement(summaries):
@@ -158,7 +170,9 @@ def planner_rows(sizes):
             for name, m in metrics.items():
                 rows.append(table_row(scenario, name, m, backend=backend,
                                       **rate_cells("reached_goal", np.asarray(m["reached_goal"]) > 0.5),
-                                      mean_episode_steps=round(float(np.mean(m["length"])), 1), eval_wall_s=wall))
+                                      mean_episode_steps=round(float(np.mean(m["length"])), 1), eval_wall_s=wall,
+                                      **{f"{k}_per_episode": (np.asarray(m[k]) > 0.5).astype(int).tolist()
+                                         for k in ("success", "reached_goal")}))
             print(f"planners {scenario}/{backend}: {wall:.0f} s " + ", ".join(
                 f"{r['method']} {r['success_rate_pct']:.1f} %" for r in rows[-len(metrics):]), flush=True)
     return rows
@@ -217,27 +231,73 @@ def curve_results(trained):
 
 # ---------------------------------------------------------------- output
 
-def print_report(rows, planner_verdicts, summaries, curve_verdicts):
-    print("\nplanners (success %, reached goal %, [C's 95 % Wilson interval]):")
-    by = {(r["scenario"], r["method"], r["backend"]): r for r in rows}
+def print_report(planner_verdicts, curve_verdicts):
+    from experiments.bench.engines_equivalence import PLANNER_RATES
+
+    print("\nplanners, MJX minus C in percentage points [90 % Newcombe interval]; margin +-5 points:")
     for v in planner_verdicts:
-        c, mjx = by[(v["scenario"], v["method"], "c")], by[(v["scenario"], v["method"], "mjx")]
-        print(f"  {v['scenario']:<9} {v['method']:<9} success C {c['success_rate_pct']:5.1f} "
-              f"[{c['success_rate_ci95_low_pct']:.1f}, {c['success_rate_ci95_high_pct']:.1f}] MJX {mjx['success_rate_pct']:5.1f}"
-              f" | reached C {c['reached_goal_pct']:5.1f} MJX {mjx['reached_goal_pct']:5.1f} | steps C "
-              f"{c['avg_trajectory_length_steps']} MJX {mjx['avg_trajectory_length_steps']} | agrees: {v['agrees']}")
-    print(f"curves ({CURVE_SCENARIO}, last {LAST} episodes per seed; return: mean ± 95 % t half-width over seeds; "
-          "goal: pooled rate [95 % Wilson]):")
-    for method, by_backend in summaries.items():
-        cells = " | ".join(f"{b}: return {s['final_return']:.2f} ± {s['final_return_ci95']:.2f}, goal "
-                           f"{s['goal_fraction']:.3f} [{s['goal_fraction_wilson95'][0]:.3f}, "
-                           f"{s['goal_fraction_wilson95'][1]:.3f}], {s['train_wall_s']:.0f} s"
-                           for b, s in by_backend.items())
-        print(f"  {method:<6} {cells} | agrees: {curve_verdicts[method]['agrees']}")
+        cells = " | ".join(f"{k} {v[f'{k}_mjx_minus_c_pp']:+.1f} [{v[f'{k}_ci90_pp'][0]:+.1f}, {v[f'{k}_ci90_pp'][1]:+.1f}] "
+                           f"{v[f'{k}_verdict']}" + (f" (needs {v[f'{k}_seeds_for_margin']} seeds)"
+                                                     if v[f"{k}_seeds_for_margin"] else "") for k in PLANNER_RATES)
+        print(f"  {v['scenario']:<9} {v['method']:<9} {cells}")
+    print(f"curves ({CURVE_SCENARIO}, last {LAST} episodes per seed), MJX minus C [90 % Welch interval over seeds]:")
+    for method, v in curve_verdicts.items():
+        cells = " | ".join(f"{k} {v[f'{k}_mjx_minus_c']:+.2f} [{v[f'{k}_ci90'][0]:+.2f}, {v[f'{k}_ci90'][1]:+.2f}] "
+                           f"(margin {v[f'{k}_margin']:.2f}) {v[f'{k}_verdict']}"
+                           + (f" (needs {v[f'{k}_seeds_for_margin']} seeds)" if v[f"{k}_seeds_for_margin"] else "")
+                           for k in ("final_return", "goal_fraction"))
+        print(f"  {method:<6} {cells}")
+
+
+def equivalence_readouts(done, episodes_per_seed):
+    """engines.json's equivalence sections from its planner rows and curve summaries."""
+    from experiments.bench.engines_equivalence import MARGINS, PLANNER_RATES, curve_equivalence, planner_equivalence
+    from experiments.bench.engines_equivalence import verdict_of
+
+    planners = planner_equivalence(done["planner_rows"], episodes_per_seed)
+    for row in planners:
+        row["verdict"] = verdict_of(row, PLANNER_RATES)
+    out = {"equivalence_margins": MARGINS, "planner_equivalence": planners}
+    if "curve_summary" in done:
+        curves = curve_equivalence(done["curve_summary"])
+        for row in curves.values():
+            row["verdict"] = verdict_of(row, ("final_return", "goal_fraction"))
+        out["curve_equivalence"] = curves
+    return out
+
+
+def readout_only(path):
+    """Recompute the equivalence sections (and the goal fraction's cluster interval) of the
+    committed `path` from its own numbers; the run's record stays, the read-out's is added."""
+    import json
+
+    from experiments.bench.engines_plot import plot
+    from experiments.common.provenance import atomic_write_json, device_description, manifest
+
+    t0 = time.perf_counter()
+    with open(path) as f:
+        done = json.load(f)
+    for by_backend in done.get("curve_summary", {}).values():
+        for s in by_backend.values():
+            hits = np.rint(np.asarray(s["goal_fraction_per_seed"]) * s["last_episodes"]).astype(int)
+            s["goal_fraction_cluster95"] = cluster95(hits, s["last_episodes"])
+    done.update(equivalence_readouts(done, done["config"]["planners"]["episodes_per_seed"]))
+    done["readout"] = manifest(config={"readout_only": True, "ran": f"nothing: re-read {os.path.basename(path)}'s "
+                                       "numbers (its run: the fields above)", "inputs": [path]},
+                               seeds=done["seeds"], wall_time_s=time.perf_counter() - t0,
+                               device=device_description(with_jax=False),
+                               outputs=["engines.json: equivalence_margins, planner_equivalence, curve_equivalence, "
+                                        "curve_summary.*.*.goal_fraction_cluster95", "engines.png"])
+    atomic_write_json(path, done)
+    plot(done["planner_rows"], done["curves"], done["curve_summary"], done["curve_equivalence"],
+         os.path.join(os.path.dirname(path), "engines.png"))
+    print_report(done["planner_equivalence"], done["curve_equivalence"])
 
 
 def main(argv=None):
     args = parse_args(argv)  # before the imports below (jax, matplotlib): --help stays instant
+    if args.readout_only:
+        return readout_only(os.path.join(args.out, "engines.json"))
     from experiments.bench.engines_plot import plot
     from experiments.common.provenance import atomic_write_json, manifest
 
@@ -250,11 +310,13 @@ def main(argv=None):
                            "episodes": "Table 1's: seed s on the resets of PRNGKey(10000 + s) (table1.eval_key)",
                            "rows": "table1.table_row per (scenario, planner, backend), plus reached_goal_* and "
                                    "mean_episode_steps",
-                           "verdict": "MJX's success (and reached-goal) rate inside C's 95 % Wilson interval"},
+                           "agreement": "planner_agreement: MJX's rate inside C's 95 % Wilson interval "
+                                        "(a description, not a test)", "verdict": "planner_equivalence"},
               "curves": {"scenario": CURVE_SCENARIO, "methods": CURVE_METHODS, "last_episodes": LAST,
                          "smoothing_window": WINDOW, "specs": {f"{s.method}/{b}": s.as_dict() for b in BACKENDS
                                                                for s in curve_specs(b, sizes)},
-                         "verdict": "MJX's mean over seeds inside C's mean ± 95 % t half-width"}}
+                         "agreement": "curve_agreement: MJX's mean inside C's mean ± 95 % t half-width "
+                                      "(a description, not a test)", "verdict": "curve_equivalence"}}
     done = {"load_before": list(os.getloadavg())}
 
     def write(complete):  # after the planners too: a run stopped in training keeps them
@@ -265,12 +327,14 @@ def main(argv=None):
     rows = planner_rows(sizes)
     done.update(planners_wall_s=round(time.perf_counter() - t0, 1), planner_rows=rows,
                 planner_agreement=planner_agreement(rows))
+    done.update(equivalence_readouts(done, sizes["episodes_per_seed"]))
     write(complete=False)
     summaries, curves = curve_results(train_curves(sizes))
     done.update(curve_summary=summaries, curve_agreement=curve_agreement(summaries), curves=curves)
+    done.update(equivalence_readouts(done, sizes["episodes_per_seed"]))
     write(complete=True)
-    plot(rows, curves, summaries, done["curve_agreement"], os.path.join(args.out, "engines.png"))
-    print_report(rows, done["planner_agreement"], summaries, done["curve_agreement"])
+    plot(rows, curves, summaries, done["curve_equivalence"], os.path.join(args.out, "engines.png"))
+    print_report(done["planner_equivalence"], done["curve_equivalence"])
     print(f"wrote {path}, engines.png in {time.perf_counter() - t0:.0f} s")
 
 

@@ -1,6 +1,6 @@
-"""The engines benchmark's figure: planner rates per backend with their 95 % Wilson bars (a
-reader checks that MJX's marker sits inside C's bar), then one panel per learning method with
-C's and MJX's curves, mean and 95 % band over seeds."""
+"""The engines benchmark's figure: planner rates per backend with their 95 % Wilson bars, then
+one panel per learning method with C's and MJX's curves, mean and 95 % band over seeds, titled
+with the row's equivalence verdict (engines_equivalence.py)."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def _curve_panel(ax, method, by_backend, summary, verdict):
         ax.plot(ep, mean, color=COLORS[backend], lw=1.8, label=f"{NAMES[backend]}: final {s['final_return']:.1f}, "
                                                                  f"goal {s['goal_fraction']:.2f}")
         ax.fill_between(ep, mean - np.nan_to_num(half), mean + np.nan_to_num(half), color=COLORS[backend], alpha=0.2, lw=0)
-    ax.set_title(f"{LABELS[method]}, goal reaching (MJX in C's CI: {verdict['agrees']})", fontsize=10)
+    ax.set_title(f"{LABELS[method]}, goal reaching: {verdict['verdict']}", fontsize=10)
     ax.set_xlabel("training episode")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
@@ -61,7 +61,8 @@ def plot(rows, curves, summaries, curve_verdicts, path):
         _curve_panel(ax, method, by_backend, summaries[method], curve_verdicts[method])
     if len(axes) > 1:
         axes[1].set_ylabel("episode return (moving avg 5)")
-    fig.suptitle("The same numbers on either engine? MuJoCo C vs MJX (issue 16, point 6); mean and 95 % CI over seeds", fontsize=11)
+    fig.suptitle("The same numbers on either engine? MuJoCo C vs MJX; mean and 95 % CI over seeds; "
+                 "verdicts: TOST at +-5 points (rates), +-10 % of C (returns)", fontsize=11)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)

@@ -162,15 +162,17 @@ def equivalence(low90, high90, low95, high95, margin):
     return "different" if low95 > 0 or high95 < 0 else "undetermined"
 
 
-def seeds_for_equivalence(sd_a, sd_b, margin, power=0.80, alpha=ALPHA, most=100_000):
+def seeds_for_equivalence(sd_a, sd_b, margin, power=0.80, alpha=ALPHA, most=20_000):
     """Seeds per arm at which a Welch TOST at `alpha` passes `margin` with `power` if the true
     difference is 0 and the per-seed SDs are `sd_a`, `sd_b`: the smallest n with
     (t(1 - alpha) + t(1 - (1 - power) / 2)) sqrt((sd_a^2 + sd_b^2) / n) <= margin, dof 2n - 2."""
     from scipy import stats
 
-    var = sd_a**2 + sd_b**2
-    for n in range(2, most + 1):
-        dof = 2 * n - 2
-        if (stats.t.ppf(1 - alpha, dof) + stats.t.ppf(1 - (1 - power) / 2, dof)) * math.sqrt(var / n) <= margin:
-            return n
-    raise ValueError(f"seeds_for_equivalence: more than {most} seeds per arm (sd {sd_a}, {sd_b}, margin {margin})")
+    if not margin > 0:
+        raise ValueError(f"seeds_for_equivalence: margin must be > 0, got {margin!r}")
+    n = np.arange(2, most + 1)
+    dof = 2 * n - 2
+    ok = (stats.t.ppf(1 - alpha, dof) + stats.t.ppf(1 - (1 - power) / 2, dof)) * np.sqrt((sd_a**2 + sd_b**2) / n) <= margin
+    if not ok.any():
+        raise ValueError(f"seeds_for_equivalence: more than {most} seeds per arm (sd {sd_a}, {sd_b}, margin {margin})")
+    return int(n[np.argmax(ok)])
