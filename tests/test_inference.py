@@ -18,7 +18,7 @@ def _welch_power(delta_over_sd, n, reps=40_000, seed=1):
     return float((sps.ttest_ind(a, b, axis=1, equal_var=False).pvalue < 0.05).mean())
 
 
-def test_resolvable_difference_is_the_t_based_multiplier_of_the_issue():
+def test_resolvable_difference_is_the_t_quantile_multiplier():
     # equal arms: Welch dof = 2n - 2; (t 0.975 + t 0.80) = 3.107 at 6 seeds per arm, 2.876 at 20
     for n, multiplier in ((6, 3.11), (20, 2.88)):
         dof = 2 * n - 2

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
-from experiments.common.stats import mean_ci95, smooth, wilson_ci95
+from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
-from experiments.paper.table1 import end_states_markdown, eval_key, per_seed, table_markdown, table_row
+from experiments.paper.table1 import (CAPTION, end_states_markdown, eval_key, per_seed, per_seed_counts, rate_cells,
+                                     table_markdown, table_row)
 
 T975_DOF1 = 12.706204736  # Student t 97.5% quantiles, from a t table
 T975_DOF3 = 3.182446305
@@ -140,7 +142,36 @@ def test_table_row_length_is_nan_when_nothing_succeeded():
     assert math.isnan(row["avg_trajectory_length_steps"]) and row["avg_trajectory_length_steps_seeds"] == 0
     assert math.isnan(row["elevation_cost_success_m"])
     md = table_markdown([dict(row, success_rate_mean_action_pct=float("nan"))])
-    assert "| terrain | DWA | 0.0 [0.0, 49.0] | – |" in md
+    assert "| terrain | DWA | 0.0 [0.0, 49.0] | [0.0, 0.0] | – |" in md
+
+
+def test_rates_get_a_cluster_bootstrap_interval_over_seeds_beside_the_pooled_wilson_one():
+    hits = np.array([[1, 1, 1, 1], [0, 0, 0, 0], [1, 1, 1, 0]], bool)  # seeds that differ: clustered outcomes
+    cells = rate_cells("success_rate", hits)
+    low, high = cluster_bootstrap_rate([4, 0, 3], [4, 4, 4])
+    assert (cells["success_rate_cluster95_low_pct"], cells["success_rate_cluster95_high_pct"]) == (
+        round(100 * low, 2), round(100 * high, 2))
+    assert cells["success_rate_cluster95_low_pct"] == 0.0 and cells["success_rate_cluster95_high_pct"] == 100.0
+    assert cells["success_rate_ci95_low_pct"] > 0.0  # the pooled Wilson interval ignores that seed 1 never succeeds
+    one = rate_cells("success_rate", hits[:1])
+    assert math.isnan(one["success_rate_cluster95_low_pct"]) and "success_rate_cluster95_low_pct" not in rate_cells(
+        "x", hits.ravel())
+    md = table_markdown([dict(table_row("goal", "htron", EPISODES), success_rate_mean_action_pct=float("nan"))])
+    assert md.startswith(CAPTION) and "| 50.0 [15.0, 85.0] | [50.0, 50.0] |" in md  # both seeds 1 of 2
+    assert "[95 % cluster-bootstrap interval over seeds]" in end_states_markdown([table_row("goal", "htron", EPISODES)])
+
+
+def test_per_seed_counts_are_the_counts_behind_every_rate():
+    rows = per_seed_counts("goal", "htron", (4, 9), EPISODES, mean_action={"success": np.array([[0.0, 0.0], [1.0, 1.0]])})
+    assert [r["seed"] for r in rows] == [4, 9] and {r["episodes"] for r in rows} == {2}
+    assert [(r["success"], r["collision"], r["flip"], r["success_mean_action"]) for r in rows] == [(1, 1, 0, 0), (1, 0, 1, 2)]
+    row = table_row("goal", "htron", EPISODES)
+    for key, rate in (("success", "success_rate"), ("collision", "collision_rate"), ("end_goal", "end_goal"),
+                      ("end_short_of_halfway", "end_short_of_halfway")):
+        assert 100 * sum(r[key] for r in rows) / 4 == row[f"{rate}_pct"], key
+    assert per_seed_counts("goal", "dwa", (0, 1), EPISODES)[0]["success_mean_action"] is None
+    with pytest.raises(ValueError, match=r"2 seeds of episodes, seeds are \[0\]"):
+        per_seed_counts("goal", "dwa", (0,), EPISODES)
 
 
 def test_table_row_without_episodes_is_an_error():
@@ -183,3 +214,37 @@ def test_evaluation_metrics_end_distance_is_d_end_over_d0_in_closed_form():
     m = evaluation_metrics(env, constant(1.0), jax.random.PRNGKey(0), 2, 30, 1.0)
     frac, path, d0 = np.asarray(m["end_distance_frac"]), np.asarray(m["path_length_m"]), float(np.hypot(18.0, 9.0))
     assert np.all(path > 2.0) and np.all(frac > 1.005) and np.all((frac - 1.0) * d0 <= path)
+
+
+def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkeypatch):
+    """table1() end to end with its training and evaluation replaced by fixed episodes: the
+    per-seed file holds every row's counts, and they give the table's rates and intervals."""
+    import csv
+    from types import SimpleNamespace
+
+    from experiments.paper import table1 as t1
+    from experiments.paper.settings import METHODS, PLANNERS, SCENARIOS, settings
+
+    seeds = tuple(settings(True)["seeds"])
+    metrics = {k: np.tile(v[:1], (len(seeds), 1)) for k, v in EPISODES.items()}
+    metrics["success"] = np.zeros((len(seeds), 2))
+    metrics["success"][0] = 1.0  # only the first seed succeeds: clustered outcomes
+    results = {(m, sc): SimpleNamespace(spec=SimpleNamespace(seeds=seeds)) for m in METHODS for sc in SCENARIOS}
+    monkeypatch.setattr(t1, "train_all", lambda *a, **k: results)
+    monkeypatch.setattr(t1, "scenario_env", lambda specs: None)
+    monkeypatch.setattr(t1, "evaluate_learned", lambda r, env, n, sample: metrics)
+    monkeypatch.setattr(t1, "evaluate_planners", lambda env, s, n: {p: metrics for p in PLANNERS})
+    monkeypatch.setattr(t1, "out_dir", lambda *a: str(tmp_path))
+    rows = t1.table1(True, preset="calibrated")
+    with open(tmp_path / "per_seed.csv", newline="") as f:
+        counts = list(csv.DictReader(f))
+    assert len(counts) == len(rows) * len(seeds) and {int(c["seed"]) for c in counts} == set(seeds)
+    for row in rows:
+        mine = [c for c in counts if (c["scenario"], c["method"]) == (row["scenario"], row["method"])]
+        hits, trials = [int(c["success"]) for c in mine], [int(c["episodes"]) for c in mine]
+        assert 100 * sum(hits) / sum(trials) == row["success_rate_pct"]
+        low, high = cluster_bootstrap_rate(hits, trials)
+        assert (row["success_rate_cluster95_low_pct"], row["success_rate_cluster95_high_pct"]) == (
+            round(100 * low, 2), round(100 * high, 2))
+    assert "per_seed.csv" in json.loads((tmp_path / "manifest.json").read_text())["outputs"]
+    assert (tmp_path / "table1.md").read_text().startswith(CAPTION)

@@ -16,13 +16,14 @@ import os
 import numpy as np
 
 from experiments.ablation.cells import REFERENCE
+from experiments.common.rows import BOOL, load_rows
 from experiments.common.stats import ALPHA, holm, mean_ci95, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
 
 METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
 BUDGET_CURVES = os.path.join("results", "calibrated", "budget", "curves.csv")  # Fig. 2's 10x cell, 6 seeds
 PER_SEED_TYPES = dict(episodes=int, seed=int, final_return=float, goal_fraction=float, goal_episodes=int,
-                      reached_goal=lambda v: {"True": True, "False": False}[v])
+                      reached_goal=BOOL.__getitem__)
 
 
 def reference_check(runs, results, path: str = BUDGET_CURVES) -> dict:
@@ -72,11 +73,7 @@ def per_seed_rows(runs, results, reads, last: int) -> list:
 
 def load_per_seed(path: str) -> list:
     """per_seed.csv's rows, typed as per_seed_rows writes them."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise ValueError(f"load_per_seed: {path} has no rows")
-    return [{k: PER_SEED_TYPES.get(k, str)(v) for k, v in row.items()} for row in rows]
+    return load_rows(path, PER_SEED_TYPES)
 
 
 def _group(rows):

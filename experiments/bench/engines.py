@@ -90,12 +90,10 @@ def inside(value, low, high):
 def planner_agreement(rows, metrics=("success_rate", "reached_goal")):
     """Per (scenario, planner) with both backends: C's rate and 95 % interval, MJX's rate, and
     whether MJX's lies inside C's, per metric; `agrees` when every metric's does."""
-    by = {(r["scenario"], r["method"], r["backend"]): r for r in rows}
+    from experiments.bench.engines_equivalence import engine_pairs
+
     out = []
-    for (scenario, method, backend), c in by.items():
-        mjx = by.get((scenario, method, "mjx"))
-        if backend != "c" or mjx is None:
-            continue
+    for scenario, method, c, mjx in engine_pairs(rows):
         row = dict(scenario=scenario, method=method)
         for k in metrics:
             low, high = c[f"{k}_ci95_low_pct"], c[f"{k}_ci95_high_pct"]

@@ -29,16 +29,19 @@ MARGINS = {"rate": f"+-{RATE_MARGIN_PP:g} percentage points", "return": f"+-{100
            "declared_in": "results/study/protocol.md (amendment 10)"}
 
 
+def engine_pairs(rows):
+    """(scenario, method, C's row, MJX's row) for every planner row run on both engines, in order."""
+    by = {(r["scenario"], r["method"], r["backend"]): r for r in rows}
+    return [(scenario, method, c, by[(scenario, method, "mjx")]) for (scenario, method, backend), c in by.items()
+            if backend == "c" and (scenario, method, "mjx") in by]
+
+
 def planner_equivalence(rows, episodes_per_seed):
     """Per (scenario, planner) with both engines, per rate: MJX minus C in percentage points
     with Newcombe's 90 % and 95 % intervals, the verdict, and (when it is not "equivalent") the
     seeds (of `episodes_per_seed` episodes) per engine that the margin needs."""
-    by = {(r["scenario"], r["method"], r["backend"]): r for r in rows}
     out = []
-    for (scenario, method, backend), c in by.items():
-        mjx = by.get((scenario, method, "mjx"))
-        if backend != "c" or mjx is None:
-            continue
+    for scenario, method, c, mjx in engine_pairs(rows):
         row = dict(scenario=scenario, method=method, episodes_per_engine=c["episodes"])
         for k in PLANNER_RATES:
             hits = [round(r[f"{k}_pct"] * r["episodes"] / 100) for r in (mjx, c)]

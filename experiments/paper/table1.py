@@ -3,10 +3,12 @@ the Fig. 2 policies and of the DWA / ego-graph planners, over fresh evaluation e
 
 Every row (learned or planner) is evaluated on the SAME episodes: seed s's policy and every
 planner on the resets of `eval_key(s)`, `eval_episodes_per_seed` each. Every rate carries its 95%
-Wilson interval over the pooled episodes; steps to goal and elevation costs are means over
-seeds with their 95% t-interval (stats.mean_ci95: NaN with fewer than two seeds). Elevation cost
-is also given per metre travelled and over successful episodes only, so an episode that ends
-early (a crash) cannot look cheap.
+Wilson interval over the pooled episodes and, beside it, a 95% cluster-bootstrap interval over
+seeds (one trained policy's episodes are not independent trials; the pooled interval is too
+narrow when seeds differ); per_seed.csv holds the counts behind both. Steps to goal and
+elevation costs are means over seeds with their 95% t-interval (stats.mean_ci95: NaN with fewer
+than two seeds). Elevation cost is also given per metre travelled and over successful episodes
+only, so an episode that ends early (a crash) cannot look cheap.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
-from experiments.common.stats import mean_ci95, wilson_ci95
+from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, wilson_ci95
 from experiments.paper.settings import LABELS, METHODS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings, trainer_for
 from experiments.paper.train_all import train_all
 
@@ -93,10 +95,34 @@ def evaluate_planners(env, seeds, num_episodes_per_seed):
 
 
 def rate_cells(name, hits):
-    """{name_pct, name_ci95_low_pct, name_ci95_high_pct} of boolean outcomes `hits`."""
+    """{name_pct, name_ci95_low_pct, name_ci95_high_pct} of boolean outcomes `hits` (pooled
+    Wilson), and for hits [seeds, episodes] of two or more seeds name_cluster95_low_pct /
+    name_cluster95_high_pct (cluster bootstrap over seeds; NaN with one seed)."""
+    hits = np.asarray(hits)
     low, high = wilson_ci95(int(np.sum(hits)), hits.size)
-    return {f"{name}_pct": round(100 * float(np.mean(hits)), 2), f"{name}_ci95_low_pct": round(100 * float(low), 2),
-            f"{name}_ci95_high_pct": round(100 * float(high), 2)}
+    out = {f"{name}_pct": round(100 * float(np.mean(hits)), 2), f"{name}_ci95_low_pct": round(100 * float(low), 2),
+           f"{name}_ci95_high_pct": round(100 * float(high), 2)}
+    if hits.ndim == 2:
+        seeds = hits.shape[0] >= 2
+        c_low, c_high = cluster_bootstrap_rate(hits.sum(1), np.full(hits.shape[0], hits.shape[1])) if seeds else (np.nan,) * 2
+        out.update({f"{name}_cluster95_low_pct": round(100 * c_low, 2), f"{name}_cluster95_high_pct": round(100 * c_high, 2)})
+    return out
+
+
+def per_seed_counts(scenario, method, seeds, m, mean_action=None):
+    """One row per seed: its episodes and how many succeeded, collided, flipped and ended in each
+    end state (and succeeded with the mean action; empty for a planner): the counts behind
+    every rate of the table."""
+    states = end_states(m["reached_goal"], m["end_distance_frac"])
+    counts = {"success": np.asarray(m["success"]) > 0.5, "collision": np.asarray(m["collisions"]) > 0,
+              "flip": np.asarray(m["flips"]) > 0, **{f"end_{k}": states[k] for k in END_STATES}}
+    mean_ok = None if mean_action is None else np.asarray(mean_action["success"]) > 0.5
+    if counts["success"].shape[0] != len(seeds):
+        raise ValueError(f"per_seed_counts: {scenario}/{method} has {counts['success'].shape[0]} seeds of episodes, "
+                         f"seeds are {list(seeds)}")
+    return [dict(scenario=scenario, method=method, seed=seed, episodes=int(counts["success"].shape[1]),
+                 **{k: int(v[i].sum()) for k, v in counts.items()},
+                 success_mean_action=None if mean_ok is None else int(mean_ok[i].sum())) for i, seed in enumerate(seeds)]
 
 
 def seed_mean_cells(name, per_seed_values, digits):
@@ -152,18 +178,28 @@ def _pm(r, key, fmt):
     return f"{r[key]:{fmt}} ± " + ("n/a" if math.isnan(half) else f"{half:{fmt}}")
 
 
-def _rate(r, key):
+def _rate(r, key, interval="ci95"):
     if f"{key}_pct" not in r or math.isnan(r[f"{key}_pct"]):
         return "–"
+    if interval != "ci95":  # the seed-clustered interval alone, beside the rate with its Wilson interval
+        low, high = r.get(f"{key}_{interval}_low_pct", math.nan), r.get(f"{key}_{interval}_high_pct", math.nan)
+        return "–" if math.isnan(low) else f"[{low:.1f}, {high:.1f}]"
     return f"{r[f'{key}_pct']:.1f} [{r[f'{key}_ci95_low_pct']:.1f}, {r[f'{key}_ci95_high_pct']:.1f}]"
 
 
+CAPTION = ("Rates: % of all episodes [95 % Wilson interval of the pooled episodes]; \"over seeds\": the 95 % "
+           "cluster-bootstrap interval over seeds (whole seeds resampled), the one to read for a learned policy. "
+           "Steps and elevation costs: mean ± 95 % t half-width over seeds.")
+
+
 def table_markdown(rows):
-    lines = ["| Scenario | Algorithm | Success rate (%) [95% CI] ↑ | Avg. trajectory length (steps) ↓ | "
-             "Elevation cost (m) ↓ | Elevation cost per m travelled | Elevation cost, successful episodes (m) | "
-             "Success, mean action (%) [95% CI] | Episodes |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [CAPTION, "", "| Scenario | Algorithm | Success rate (%) [95% CI] ↑ | Success, 95% CI over seeds | "
+             "Avg. trajectory length (steps) ↓ | Elevation cost (m) ↓ | Elevation cost per m travelled | "
+             "Elevation cost, successful episodes (m) | Success, mean action (%) [95% CI] | Episodes |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['scenario']} | {LABELS[r['method']]} | {_rate(r, 'success_rate')} | "
+                     f"{_rate(r, 'success_rate', 'cluster95')} | "
                      f"{_pm(r, 'avg_trajectory_length_steps', '.0f')} | {_pm(r, 'elevation_cost_m', '.3f')} | "
                      f"{_pm(r, 'elevation_cost_per_m', '.4f')} | {_pm(r, 'elevation_cost_success_m', '.3f')} | "
                      f"{_rate(r, 'success_rate_mean_action')} | {r['episodes']} |")
@@ -171,12 +207,15 @@ def table_markdown(rows):
 
 
 def end_states_markdown(rows):
-    """Where the evaluation episodes of each row ended (END_STATES), % [95 % Wilson interval]."""
-    lines = ["| Scenario | Algorithm | at goal | past halfway (d < d0/4) | near halfway (d0/4..3d0/4) | "
+    """Where the evaluation episodes of each row ended (END_STATES), % [95 % Wilson interval]
+    [95 % cluster-bootstrap interval over seeds]."""
+    lines = ["Where episodes ended: % of all episodes [95 % Wilson interval of the pooled episodes] "
+             "[95 % cluster-bootstrap interval over seeds].", "",
+             "| Scenario | Algorithm | at goal | past halfway (d < d0/4) | near halfway (d0/4..3d0/4) | "
              "short of it (d > 3d0/4) |", "|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['scenario']} | {LABELS[r['method']]} | " + " | ".join(_rate(r, f"end_{k}") for k in END_STATES)
-                     + " |")
+        lines.append(f"| {r['scenario']} | {LABELS[r['method']]} | " + " | ".join(
+            f"{_rate(r, f'end_{k}')} {_rate(r, f'end_{k}', 'cluster95')}" for k in END_STATES) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -186,7 +225,7 @@ def table1(quick, jobs=None, preset="literal"):
     t0 = time.time()
     results = train_all("fig2", quick, jobs=jobs, preset=preset)
     s = settings(quick)
-    rows = []
+    rows, counts = [], []
     for scenario in SCENARIOS:
         env = scenario_env([results[(m, scenario)].spec for m in METHODS])
         for method in METHODS:
@@ -197,11 +236,14 @@ def table1(quick, jobs=None, preset="literal"):
             mean_act = evaluate_learned(r, env, s["eval_episodes_per_seed"], sample=False)
             rows.append(table_row(scenario, method, sampled, **rate_cells("success_rate_mean_action",
                                                                           mean_act["success"] > 0.5)))
+            counts += per_seed_counts(scenario, method, s["seeds"], sampled, mean_act)
         for name, m in evaluate_planners(env, s["seeds"], s["eval_episodes_per_seed"]).items():
-            rows.append(table_row(scenario, name, m, **{f"success_rate_mean_action{k}": float("nan")
-                                                        for k in ("_pct", "_ci95_low_pct", "_ci95_high_pct")}))
+            rows.append(table_row(scenario, name, m, **{f"success_rate_mean_action{k}": float("nan") for k in (
+                "_pct", "_ci95_low_pct", "_ci95_high_pct", "_cluster95_low_pct", "_cluster95_high_pct")}))
+            counts += per_seed_counts(scenario, name, s["seeds"], m)
     folder = out_dir("table1", quick, preset)
     atomic_write_csv(os.path.join(folder, "table1.csv"), rows)
+    atomic_write_csv(os.path.join(folder, "per_seed.csv"), counts)
     atomic_write_text(os.path.join(folder, "table1.md"), table_markdown(rows))
     atomic_write_text(os.path.join(folder, "end_states.md"), end_states_markdown(rows))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
@@ -211,7 +253,9 @@ def table1(quick, jobs=None, preset="literal"):
                                  "of PRNGKey(10000 + s) (table1.eval_key)",
                 "success": "goal reached (d <= 1 m) with no collision and no flip",
                 "rates": "*_pct over all episodes of all seeds, with the 95% Wilson interval (*_ci95_low_pct, "
-                         "*_ci95_high_pct) of the pooled episodes (treats episodes as independent trials)",
+                         "*_ci95_high_pct) of the pooled episodes (treats episodes as independent trials) and the "
+                         "95% cluster-bootstrap interval over seeds (*_cluster95_low_pct, *_cluster95_high_pct; "
+                         "10 000 resamples of whole seeds, numpy default_rng(0)); per_seed.csv: the counts per seed",
                 "avg_trajectory_length": "steps to first reach the goal: each seed's mean over its successful "
                                          "episodes, then mean and 95% t half-width (*_ci95) over the seeds with a "
                                          "success (*_seeds); NaN half-width with one such seed",
@@ -224,7 +268,7 @@ def table1(quick, jobs=None, preset="literal"):
                 "end_states": "where each episode ended (experiments/common/outcomes.py): at the goal "
                               "(reached_goal), else by d_end / d0 < 1/4 past the halfway bump, 1/4..3/4 near it, "
                               "> 3/4 short of it; end_<state>_pct with Wilson intervals"},
-        seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "table1.md", "end_states.md"]))
+        seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "per_seed.csv", "table1.md", "end_states.md"]))
     print(table_markdown(rows))
     print(end_states_markdown(rows))
     return rows

@@ -11,12 +11,12 @@ difference of seed means with a 95 % Welch interval, the smallest difference the
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 
 import numpy as np
 
+from experiments.common.rows import load_rows
 from experiments.common.stats import ALPHA, holm, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
 
@@ -113,11 +113,7 @@ def differences(rows, ranking) -> list:
 
 def load_per_seed(path: str) -> list:
     """per_seed.csv's rows, typed as per_seed_rows writes them."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise ValueError(f"load_per_seed: {path} has no rows")
-    return [{k: PER_SEED_TYPES.get(k, str)(v) for k, v in row.items()} for row in rows]
+    return load_rows(path, PER_SEED_TYPES)
 
 
 def prefix_check(budget_results, short_results, episodes: int) -> dict:
