@@ -188,7 +188,8 @@ def _rate(r, key, interval="ci95"):
 
 
 CAPTION = ("Rates: % of all episodes [95 % Wilson interval of the pooled episodes]; \"over seeds\": the 95 % "
-           "cluster-bootstrap interval over seeds (whole seeds resampled), the one to read for a learned policy. "
+           "cluster-bootstrap interval over seeds (whole seeds resampled), the one to read for a learned policy "
+           "(zero width when every seed scores the same: then read the Wilson bound). "
            "Steps and elevation costs: mean ± 95 % t half-width over seeds.")
 
 
