@@ -54,14 +54,18 @@ def end_states(path):
 
 DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
 DIFF_PP = "{diff:+.1P} [{low:+.1P}, {high:+.1P}] ({resolvable:.1P})"
+HOLM = "{holm_p:.3f}"
 VERDICT_NOTE = ("HTRON minus the other method: difference of seed means [95 % Welch interval] (in brackets after it, "
-                "the smallest difference the seeds resolve). Goal rate in percentage points.")
+                "the smallest difference the seeds resolve with 80 % power at two-sided 5 %, from the noncentral t). "
+                "Holm p: the Welch p-value adjusted over all the verdict's read-outs (family-wise 5 %: Holm p < 0.05). "
+                "Goal rate in percentage points.")
 
 
 def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("HTRON minus", "{baseline!l}"))):
     where = (("cell", cells),) if cells else ()
     return Table("results/verdict/differences.csv", where=where, columns=columns,
-                 pivot=("metric", (("return", "return", DIFF), ("goal rate", "goal rate (pp)", DIFF_PP)), DIFF),
+                 pivot=("metric", (("return", "return", DIFF), ("return", "return: Holm p", HOLM),
+                                   ("goal rate", "goal rate (pp)", DIFF_PP), ("goal rate", "goal rate: Holm p", HOLM)), DIFF),
                  note=VERDICT_NOTE)
 
 
@@ -75,6 +79,10 @@ def control(path, sigma):
         note="20 seeds per row, 1,000 one-episode updates, sigma %s. Wilson intervals." % sigma)
 
 
+EQUIVALENCE_NOTE = ("Equivalence (TOST, margins declared in protocol amendment 10: ±5 percentage points for rates, ±10 % of "
+                    "C's mean for returns): 'equivalent within margin' when the 90 % interval lies inside the margin, "
+                    "'different' when the 95 % interval excludes 0, else 'undetermined'. Seeds for the margin: seeds per "
+                    "engine for 80 % power at a true difference of 0 (– where met or not estimable).")
 ENGINE_RATE = "{success_rate_c_pct:.1f} [{success_rate_c_ci95_pct.0:.1f}, {success_rate_c_ci95_pct.1:.1f}]"
 PHYSICS = "results.current.summary."
 TARGET = "config.targets."
@@ -134,9 +142,13 @@ BLOCKS = {
     "ablation": Table("results/ablation/summary.csv", where=(("read", ("1x", "10x")),), columns=(
         ("method", "{method!l}"), ("read", "{read}"), ("variant", "{variant}"),
         ("last-20 return", "{final_return_mean:.0f} ± {final_return_ci95:.0f}"),
-        ("minus paper [95 % CI]", "{final_return_minus_paper:+.0f} [{final_return_minus_paper_low:+.0f}, {final_return_minus_paper_high:+.0f}]"),
+        ("minus paper [95 % CI] (resolves)", "{final_return_minus_paper:+.0f} [{final_return_minus_paper_low:+.0f}, "
+                                             "{final_return_minus_paper_high:+.0f}] ({final_return_resolvable:.0f})"),
+        ("Holm p", "{final_return_minus_paper_holm_p:.2f}"),
         ("goal rate", "{goal_fraction_mean:.1P} %"), ("seeds ever at goal", "{seeds_reaching_goal}/{n_seeds}")),
-        note="Ablations, not the paper's method. 6 seeds; mean ± 95 % t; differences with 95 % Welch intervals."),
+        note="Ablations, not the paper's method. 6 seeds; mean ± 95 % t; differences from the paper variant with 95 % "
+             "Welch intervals, the smallest difference the seeds resolve (80 % power, two-sided 5 %) and the Holm p over "
+             "all the ablation's read-outs (family-wise 5 %: Holm p < 0.05)."),
     "study-planners": Table("results/study/planners.csv", columns=(("scenario", "{scenario}"), ("axis", "{axis}"), ("value", "{value}")),
                             pivot=("planner", (("dwa", "DWA success % (paper)"), ("ego_graph", "Ego-graph success % (paper)"),
                                                ("dwa", "DWA: R1", "{r1_pass}"), ("ego_graph", "Ego-graph: R1", "{r1_pass}")),
@@ -176,11 +188,29 @@ BLOCKS = {
         ("C env steps/s, batch 36", "{%sc_steps_per_s:.0f}" % PHYSICS), ("MJX / C steps/s", "{%smjx_over_c}" % PHYSICS))),
     "engines-planners": Table("results/engines/engines.json", rows="planner_agreement", columns=(
         ("scenario", "{scenario}"), ("planner", "{method!l}"), ("C: success % [95 % CI]", ENGINE_RATE),
-        ("MJX: success %", "{success_rate_mjx_pct:.1f}"), ("MJX inside C's interval", "{agrees}"))),
+        ("MJX: success %", "{success_rate_mjx_pct:.1f}")),
+        note="Table 1's 102 evaluation episodes per scenario on each engine; pooled Wilson intervals (planners do not learn, "
+             "so their episodes are independent)."),
+    "engines-planner-equivalence": Table("results/engines/engines.json", rows="planner_equivalence", columns=(
+        ("scenario", "{scenario}"), ("planner", "{method!l}"),
+        ("success: MJX minus C, pp [90 % CI]", "{success_rate_mjx_minus_c_pp:+.1f} [{success_rate_ci90_pp.0:+.1f}, {success_rate_ci90_pp.1:+.1f}]"),
+        ("success: reading", "{success_rate_verdict}"), ("seeds for the margin", "{success_rate_seeds_for_margin}"),
+        ("goal reached: MJX minus C, pp [90 % CI]", "{reached_goal_mjx_minus_c_pp:+.1f} [{reached_goal_ci90_pp.0:+.1f}, {reached_goal_ci90_pp.1:+.1f}]"),
+        ("goal reached: reading", "{reached_goal_verdict}")),
+        note=EQUIVALENCE_NOTE + " Planner rates: Newcombe's interval for two independent rates; seeds of 17 episodes."),
     "engines-curves": Table("results/engines/engines.json", rows="curve_summary", columns=(
         ("method (goal reaching)", "{key!l}"), ("C: last-20 return", "{c.final_return:.0f} ± {c.final_return_ci95:.0f}"),
-        ("MJX: last-20 return", "{mjx.final_return:.0f}"), ("C: goal %", "{c.goal_fraction:.1P}"),
-        ("MJX: goal %", "{mjx.goal_fraction:.1P}"))),
+        ("MJX: last-20 return", "{mjx.final_return:.0f} ± {mjx.final_return_ci95:.0f}"), ("C: goal %", "{c.goal_fraction:.1P}"),
+        ("MJX: goal %", "{mjx.goal_fraction:.1P}")),
+        note="6 seeds per engine; last-20-episode return, mean ± 95 % t half-width over seeds."),
+    "engines-curve-equivalence": Table("results/engines/engines.json", rows="curve_equivalence", columns=(
+        ("method (goal reaching)", "{key!l}"),
+        ("return: MJX minus C [90 % CI]", "{final_return_mjx_minus_c:+.1f} [{final_return_ci90.0:+.1f}, {final_return_ci90.1:+.1f}]"),
+        ("margin", "± {final_return_margin:.1f}"), ("return: reading", "{final_return_verdict}"),
+        ("seeds for the margin", "{final_return_seeds_for_margin}"),
+        ("goal %: MJX minus C, pp [90 % CI]", "{goal_fraction_mjx_minus_c:+.1f} [{goal_fraction_ci90.0:+.1f}, {goal_fraction_ci90.1:+.1f}]"),
+        ("goal %: reading", "{goal_fraction_verdict}")),
+        note=EQUIVALENCE_NOTE + " Learned rows: Welch intervals over seeds; the return margin is 10 % of C's mean."),
     "reproduce-times": Table(REPRODUCE_RUNS, columns=RUN_COLUMNS, note="One run each on the 2-core CPU. \"resumed saved runs\": the run loaded finished training runs from checkpoints (– where the manifest does not say)."),
     "bench-times": Table(BENCH_RUNS, columns=RUN_COLUMNS),
     "quick-times": Table("results/bench/reproduce.json", rows="runs", where=(("key", ("quick/calibrated/fig2", "calibrated/fig2")),),
