@@ -83,3 +83,26 @@ def test_set_physics_threads_polls_a_function_and_rebuilds_only_on_change():
     set_physics_threads(env, 3)
     assert calls == [4, 1, 3]
     set_physics_threads(SimpleNamespace(physics=object()), 2)  # the MJX backend has no thread pool
+
+
+@pytest.mark.parametrize("jobs, share", [(2, 2), (1, 4)])
+def test_programs_running_at_once_share_the_cores_by_jobs_not_by_programs(four_cpus, jobs, share):
+    """Three programs, `jobs` at a time, 4 cores: while all three are unfinished, each running
+    program gets 4 // jobs threads (the waiting one holds no cores), not 4 // 3 = 1."""
+    seen, lock = {}, threading.Lock()
+    barrier = threading.Barrier(jobs, timeout=10)
+
+    def program(name):
+        def run(progress, physics_threads, should_stop):
+            if name in "ab"[:jobs]:  # the first `jobs` programs read while every program is unfinished
+                barrier.wait()
+                with lock:
+                    seen[name] = physics_threads()
+                barrier.wait()
+            return name
+
+        return run
+
+    tasks = [Task(n, 1, 1, program(n)) for n in "abc"]
+    assert run_in_threads(tasks, jobs=jobs) == ["a", "b", "c"]
+    assert seen == {n: share for n in "ab"[:jobs]}
