@@ -72,3 +72,46 @@ def test_nan_from_stepping_an_ended_episode_never_reaches_a_metric_or_record():
     # the per-step record (Fig. 4's hook) sees the state after each step, frozen once ended
     np.testing.assert_array_equal(transitions.record[:, 0], [1, 2, 2, 2, 2, 2])
     np.testing.assert_array_equal(transitions.valid[:, 0], [1, 1, 0, 0, 0, 0])
+
+
+class TimesOutAfter3(CountdownEnv):
+    """CountdownEnv whose end is a time limit: `info['truncation']` 1 on it, as Brax's wrapper sets."""
+
+    def reset(self, rng):
+        state = super().reset(rng)
+        return state.replace(info={**state.info, "truncation": state.done})
+
+    def step(self, state, action):
+        state = super().step(state, action)
+        return state.replace(info={**state.info, "truncation": state.done})
+
+
+def test_the_rollouts_time_limit_is_a_truncation_that_gae_bootstraps():
+    """The rollout ends a running episode at its last step as a time-out (done 1, truncated 1),
+    an env's end as a terminal (truncated 0, also on the last step), and an end the env marks
+    `info['truncation'] = 1` (as Brax's EpisodeWrapper does) as a time-out. GAE (PPO, TRPO) then
+    bootstraps V of the next observation at a time-out and not at a terminal: here V = 10."""
+    from htron_jax.advantages import generalized_advantages
+    from htron_jax.rollout import run_episodes
+
+    V, gamma, lam = 10.0, 0.9, 0.5
+    act = lambda rng, state: (jnp.zeros((1, 2)), jnp.zeros(1), jnp.full((1,), V))  # noqa: E731
+    ends_after_3 = CountdownEnv(episode_steps=3, action_size=2)
+    cases = {  # name: (env, rollout length, expected done, expected truncated)
+        "time-out": (ends_after_3, 2, [0, 1], [0, 1]),
+        "terminal on the last step": (ends_after_3, 3, [0, 0, 1], [0, 0, 0]),
+        "terminal": (ends_after_3, 4, [0, 0, 1, 0], [0, 0, 0, 0]),
+        "env's time limit": (TimesOutAfter3(episode_steps=3, action_size=2), 4, [0, 0, 1, 0], [0, 0, 1, 0]),
+        "env's time limit on the last step": (TimesOutAfter3(episode_steps=3, action_size=2), 3, [0, 0, 1], [0, 0, 1]),
+    }
+    for name, (env, length, done, truncated) in cases.items():
+        states = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 1))
+        transitions, _ = jax.jit(lambda s: run_episodes(env, act, jax.random.PRNGKey(1), s, length))(states)
+        np.testing.assert_array_equal(transitions.done[:, 0], done, err_msg=name)
+        np.testing.assert_array_equal(transitions.truncated[:, 0], truncated, err_msg=name)
+        advantages, _ = generalized_advantages(transitions, jnp.full((1,), V), gamma, lam)
+        end = int(np.argmax(done))
+        bootstrap = gamma * V if truncated[end] else 0.0  # reward 3 on every running step
+        np.testing.assert_allclose(advantages[end, 0], 3.0 + bootstrap - V, rtol=1e-6, err_msg=name)
+        np.testing.assert_allclose(advantages[end - 1, 0], 3.0 + gamma * V - V + gamma * lam * (3.0 + bootstrap - V),
+                                   rtol=1e-6, err_msg=name)
