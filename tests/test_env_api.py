@@ -91,8 +91,16 @@ def test_obstacles_random_per_reset_and_clear_of_start_goal():
     for p in (start, goal):
         assert np.all(np.linalg.norm(trees - p, axis=-1) - radii >= 2.5 - 1e-5)
     # Nothing is within the collision distance at the start.
-    assert np.all(np.asarray(states.metrics["collisions"]) == 0)
     assert np.all(np.min(np.asarray(states.info["scan"]), axis=-1) > env.config.d_collision)
+    # One step standing still: no collision from a drawn layout; a tree moved to 0.7 m from the
+    # robot (surface 0.4 m, inside d_collision = 0.6 m) is one collision, and ends the episode.
+    pair = jax.tree.map(lambda x: jnp.stack([x[0], x[0]]), states)
+    trees = pair.info["obstacles"]["tree_xy"].at[1, 0].set(jnp.asarray(start, jnp.float32) + jnp.array([0.0, 0.7]))
+    pair.info["obstacles"].update(tree_xy=trees, tree_r=pair.info["obstacles"]["tree_r"].at[1, 0].set(0.3))
+    stepped = jax.jit(jax.vmap(env.step))(pair, jnp.tile(env.rest_action(), (2, 1)))
+    np.testing.assert_array_equal(np.asarray(stepped.metrics["collisions"]), [0.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(stepped.done), [0.0, 1.0])
+    assert float(stepped.reward[1]) < float(stepped.reward[0]) - 50.0  # Eq. (4)'s -100
 
 
 def test_randomized_start_goal_distance_range():
