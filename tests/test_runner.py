@@ -143,6 +143,12 @@ def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_
     for k in a.metrics:
         np.testing.assert_array_equal(a.metrics[k], uninterrupted[k], err_msg=k)
     assert b.metrics["return"].shape == (2, 1, SPEC["num_updates"], 1)
+    alone = run_sweep(other)  # now alone, with a fresh build's threads (its kept program: no new compile)
+    assert b.metrics.keys() == alone.metrics.keys()
+    for k in b.metrics:
+        np.testing.assert_array_equal(b.metrics[k], alone.metrics[k], err_msg=k)
+    assert "train/horizon" not in b.metrics  # Reinforce's own program, not HTRON's ...
+    assert not np.array_equal(b.metrics["return"], a.metrics["return"])  # ... so other numbers
 
 
 def test_a_spec_trained_again_in_the_process_reuses_its_compiled_program(uninterrupted):
