@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from brax.envs.base import Wrapper
 from brax.envs.wrappers import training as brax_training
 
 import envs
@@ -138,13 +139,42 @@ def test_brax_auto_reset_repeats_layouts_and_fresh_wrapper_draws_new_ones():
 
 def test_every_episode_after_an_auto_reset_repeats_the_first(wrapped_run):
     """Same first state, same action, deterministic physics: identical episodes. A counter that
-    leaked over an auto-reset (step, elevation, reached flags, prev_action) breaks this."""
+    leaked over an auto-reset (step, elevation, reached flags, previous d_goal) breaks this; the
+    observed previous action cannot leak (each step overwrites it before observing), and the
+    hold never latches at (0.8, 0): the next test drives it."""
     _, _, _, traj = wrapped_run
     obs = np.asarray(traj.obs)[:, 0].reshape(N_EPISODES, EPISODE, -1)
     reward = np.asarray(traj.reward)[:, 0].reshape(N_EPISODES, EPISODE)
     for k in range(1, N_EPISODES):
         np.testing.assert_allclose(obs[k], obs[0], atol=1e-5)
         np.testing.assert_allclose(reward[k], reward[0], atol=1e-5)
+
+
+def test_the_hold_restarts_with_each_episode_after_an_auto_reset():
+    """Stand still, drive, stand still: each episode under brax's wrap ends holding the pose it
+    stopped at. The next episode starts standing still at the reset pose, so it must latch that
+    pose afresh and repeat the first episode exactly (a latched pose carried over an auto-reset
+    steers the robot back towards where the last episode stopped)."""
+    env = small_env("htron_goal")
+    length, rest, move = 12, env.rest_action(), jnp.array([0.8, 0.3])
+    schedule = jnp.stack([rest] * 3 + [move] * 5 + [rest] * 4)
+    wrapped = brax_training.wrap(env, episode_length=length, action_repeat=1)
+
+    def run(rng):
+        body = lambda s, a: (wrapped.step(s, a[None]),) * 2  # noqa: E731
+        return jax.lax.scan(body, wrapped.reset(rng[None]), jnp.concatenate([schedule, schedule]))[1]
+
+    traj = jax.jit(run)(jax.random.PRNGKey(3))
+    holding = np.asarray(traj.info["holding"])[:, 0].reshape(2, length)
+    np.testing.assert_array_equal(holding[0, :-1], [1, 1, 1, 0, 0, 0, 0, 0, 1, 1, 1])  # latched, released, latched
+    qpos = np.asarray(traj.pipeline_state.qpos)[:, 0].reshape(2, length, -1)
+    assert np.linalg.norm(qpos[0, -2, :2] - qpos[0, 0, :2]) > 0.2  # it stopped away from the start
+    np.testing.assert_allclose(qpos[1, :-1], qpos[0, :-1], atol=1e-5)  # the last step shows the next reset
+    obs = np.asarray(traj.obs)[:, 0].reshape(2, length, -1)
+    np.testing.assert_allclose(obs[1], obs[0], atol=1e-5)
+    for key in ("holding", "hold_pose"):
+        np.testing.assert_allclose(np.asarray(traj.info[key])[length:, 0], np.asarray(traj.info[key])[:length, 0],
+                                   atol=1e-5, err_msg=key)
 
 
 def test_summed_metrics_are_the_episode_numbers(wrapped_run):
@@ -202,18 +232,35 @@ def test_brax_compat_restores_device_put_replicated():
     np.testing.assert_array_equal(np.asarray(y["a"][0]), [0.0, 1.0, 2.0])
 
 
+class RecordGoals(Wrapper):
+    """Records the goal of every env after each step of a batch of `n_envs` (a host callback)."""
+
+    def __init__(self, env, n_envs, seen):
+        super().__init__(env)
+        self.n_envs, self.seen = n_envs, seen
+
+    def step(self, state, action):
+        state = self.env.step(state, action)
+        goal = state.info["goal"]
+        if goal.shape[0] == self.n_envs:  # the training envs, not Brax's evaluation envs
+            jax.debug.callback(lambda g: self.seen.append(np.asarray(g)), goal)
+        return state
+
+
 def test_brax_ppo_updates_its_params_on_htron_goal_with_fresh_layouts():
     """`import envs` + brax.training's PPO, as a user's script would write it, tiny budget, with
     `wrap_env_fn=wrap_fresh_layouts`: its policy and value params move away from the initial
     ones (Brax's `policy_params_fn` sees them at step 0), its observation normaliser saw the
-    env's observations, and the eval metrics are episode counts."""
+    env's observations, and each training env gets a new layout at each of its episode ends:
+    80 steps of 20-step episodes per env (8 training steps of 2 unrolls of 5) are 1 + 4 layouts."""
     from brax.training.agents.ppo import train as brax_ppo
 
     env = envs.make("htron_goal", preset="calibrated", backend="c", episode_length=20)
-    progress = []
+    progress, goals = [], []
     settings = dict(environment=env, episode_length=20, num_envs=4, batch_size=4, num_minibatches=2,
                     unroll_length=5, num_updates_per_batch=1, num_evals=2, num_eval_envs=2, seed=0,
-                    normalize_observations=True, wrap_env_fn=wrap_fresh_layouts)
+                    normalize_observations=True,
+                    wrap_env_fn=lambda e, **kw: RecordGoals(wrap_fresh_layouts(e, **kw), 4, goals))
     seen = []  # (step, params) at every policy_params_fn call; the first is before any update
     _, params, _ = brax_ppo.train(num_timesteps=320, progress_fn=lambda step, m: progress.append((step, m)),
                                   policy_params_fn=lambda step, _, p: seen.append((step, jax.tree.map(np.asarray, p))),
@@ -229,4 +276,8 @@ def test_brax_ppo_updates_its_params_on_htron_goal_with_fresh_layouts():
     assert 10.0 <= d_goal_mean <= 30.0, d_goal_mean  # d_goal (m) of calibrated layouts, 15-25 m at reset
     for key in ("eval/episode_reward", "eval/episode_success", "eval/episode_reached_goal"):
         assert np.isfinite(float(progress[-1][1][key])), key
-    assert 0.0 <= float(progress[-1][1]["eval/episode_reached_goal"]) <= 1.0  # an episode count, not steps
+    goals = np.stack(goals)  # [training steps, env, 2], in any order (the callbacks are unordered)
+    assert goals.shape == (80, 4, 2), goals.shape
+    for i in range(4):
+        assert len({tuple(g) for g in goals[:, i]}) == 1 + 80 // 20, i  # a fresh layout per episode
+    assert len({tuple(g) for g in goals.reshape(-1, 2)}) == 4 * 5  # and no two envs share one
