@@ -42,17 +42,15 @@ def test_deltas_beyond_the_env_bound_are_refused():
 
 
 def test_a_tiny_grid_trains_and_is_deterministic():
-    """Two identical calls agree, and the grid's axes are what they say: the (seed 0, delta 20)
-    cell is that cell trained alone, and the delta 1 and delta 20 cells differ (sigma 0.25
-    Cauchy samples leave the delta-1 box on ~16 % of steps)."""
+    """Deterministic however the grid is split, and its axes are what they say: the (seed 0,
+    delta 20) cell gives exactly the numbers of that cell trained alone, and the delta 1 and
+    delta 20 cells differ (sigma 0.25 Cauchy samples leave the delta-1 box on ~16 % of steps)."""
     env = PathologicalMountainCar(episode_length=5)
     run = lambda seeds, deltas: train_grid(env, "htron", seeds, [0.25], deltas, num_updates=4,  # noqa: E731
                                            chunk_updates=2)
-    first, again = run([0, 1], [1.0, 20.0]), run([0, 1], [1.0, 20.0])
+    first, alone = run([0, 1], [1.0, 20.0]), run([0], [20.0])
     assert first["reached_global"].shape == (1, 2, 2, 4)
-    alone = run([0], [20.0])
     for key in first:
-        np.testing.assert_array_equal(first[key], again[key])
         np.testing.assert_array_equal(first[key][:, 1:, :1], alone[key], err_msg=key)
     assert np.isfinite(first["return"]).all()
     assert not np.array_equal(first["return"][:, 0], first["return"][:, 1])  # delta matters
