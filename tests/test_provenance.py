@@ -96,3 +96,13 @@ def test_a_smoke_test_compiles_as_make_test_and_its_manifest_says_so(monkeypatch
     with open(os.path.join(REPO, "Makefile")) as f:
         line = next(x for x in f if x.startswith("TEST_XLA_FLAGS"))
     assert line.split("$(XLA_FLAGS)")[1].strip().rstrip(")").strip() == cli.QUICK_XLA_FLAGS
+
+
+def test_the_manifest_names_the_cpu_and_its_vector_extensions(tmp_path):
+    from experiments.common.provenance import cpu_model_and_isa
+
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: Some CPU 9000\nflags\t\t: fpu sse4_2 avx avx2 fma avx512f\n\n"
+                    "processor\t: 1\nmodel name\t: Some CPU 9000\nflags\t\t: fpu sse4_2 avx avx2 fma avx512f\n")
+    assert cpu_model_and_isa(str(info)) == {"cpu_model": "Some CPU 9000", "cpu_simd": ["sse4_2", "avx", "avx2", "fma", "avx512f"]}
+    assert cpu_model_and_isa(str(tmp_path / "missing")) == {}

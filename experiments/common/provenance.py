@@ -111,12 +111,31 @@ def package_versions():
     return out
 
 
+SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512_bf16", "amx_tile", "asimd", "sve")
+
+
+def cpu_model_and_isa(cpuinfo: str = "/proc/cpuinfo") -> dict:
+    """The CPU's model and vector extensions: XLA compiles for the host's instruction set, so the
+    same seed can give different last bits (and, through training, different runs) on another CPU."""
+    try:
+        with open(cpuinfo) as f:
+            text = f.read()
+    except OSError:
+        return {}
+    fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
+    fields = {k.strip(): v.strip() for k, v in fields.items()}
+    flags = set((fields.get("flags") or fields.get("Features") or "").split())
+    return {"cpu_model": fields.get("model name", fields.get("CPU part", "unknown")),
+            "cpu_simd": [f for f in SIMD_FLAGS if f in flags]}
+
+
 def device_description(with_jax: bool = True):
     """The machine; `with_jax=False` leaves jax uninitialised (a parent that must not grab a GPU)."""
     out = {
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),
         "processor": platform.processor() or platform.machine(),
+        **cpu_model_and_isa(),
         "python": sys.version.split()[0],
     }
     if with_jax:
