@@ -107,8 +107,8 @@ REPRODUCE_RUNS = (  # (make target, manifest): the wall times of `make reproduce
 BENCH_RUNS = (
     ("make bench-env", "results/bench/env.json"), ("make bench-train", "results/bench/train.json"),
     ("make bench-physics", "results/physics/physics.json"), ("make bench-engines", "results/engines/engines.json"),
-    ("python -m experiments.bench.joint", "results/bench/joint.json"),
-    ("python -m experiments.bench.lidar", "results/bench/lidar.json"),
+    ("make bench-joint", "results/bench/joint.json"),
+    ("make bench-lidar", "results/bench/lidar.json"),
 )
 RUN_COLUMNS = (("command", "`{key}`"), ("wall time s", "{wall_time_s:.0f}"),
                ("resumed saved runs", "{_resumed}"), ("writes", "`{_dir}`"))
