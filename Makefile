@@ -4,6 +4,9 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
+# BACKEND=mjx runs every training or evaluation target on MJX (default: the C engine, which made
+# every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
+BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
 .PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
@@ -35,11 +38,11 @@ test-all: $(STAMP)
 #   make sweep ARGS="--methods htron reinforce --seeds 0-19 --algo learning_rate=1e-3,1e-2"
 # (tuple values: ARGS="--env 'goal_xy=8,4;0,0'" or with '/' instead of ';')
 sweep: $(STAMP)
-	$(VPY) -m experiments.sweeps $(ARGS)
+	$(VPY) -m experiments.sweeps $(BACKEND_ARG) $(ARGS)
 
 # The interpretation study of results/study/protocol.md (QUICK=1: a smoke test under results/quick/study).
 study: $(STAMP)
-	$(VPY) -m experiments.study all $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.study all $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 # Rewrites the tables of README.md and docs/ from the committed results (--check: compare only).
 .PHONY: docs
@@ -72,27 +75,33 @@ bench-joint: $(STAMP)
 bench-lidar: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
 
+# MJX on an accelerator: env steps/s at 1k-16k parallel envs and the Fig. 2 programs (results/bench/gpu.json);
+# without one (jax.default_backend() == "cpu") it says so, writes nothing and exits 0.
+.PHONY: bench-gpu
+bench-gpu: $(STAMP)
+	timeout 1800 $(VPY) -m experiments.bench.gpu $(ARGS)
+
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce
 
 reproduce-fig2: $(STAMP)
-	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
 
 reproduce-fig3: $(STAMP)
-	$(VPY) -m experiments.paper fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+	$(VPY) -m experiments.paper fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
 
 reproduce-table1: $(STAMP)
-	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
 
 reproduce-fig1: $(STAMP)
 	$(VPY) -m experiments.paper fig1
 
 reproduce-fig4: $(STAMP)
-	$(VPY) -m experiments.paper fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+	$(VPY) -m experiments.paper fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
 
 # Not in the paper: Fig. 2's goal-reaching runs at 10x the budget (~20 min on 2 cores).
 reproduce-budget: $(STAMP)
-	$(VPY) -m experiments.paper budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),)
+	$(VPY) -m experiments.paper budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
 
 # The positive control: HTRON vs Gaussian Reinforce on the Pathological Mountain Car
 # (Bedi et al. 2106.08414), a delta x sigma grid at 20 seeds (QUICK=1: a smoke test under results/quick/control).
@@ -102,11 +111,11 @@ reproduce-control: $(STAMP)
 # The mechanism: what a Cauchy head changes over a Gaussian one BEFORE any learning (the calibrated
 # preset's initial networks, 8 inits x 125 episodes per scenario, head and sigma; ~5 min on 2 cores).
 reproduce-mechanism: $(STAMP)
-	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 # The learning ablation (protocol amendment 9): ablations, not the paper's method.
 reproduce-ablation: $(STAMP)
-	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 # The mechanism in one target: exploration before learning, the learning ablation, and the trap
 # (Table 1's end states; Table 1 trains Fig. 2's and Fig. 3's runs first where none are checkpointed).
@@ -115,7 +124,7 @@ reproduce-mechanism-all: reproduce-mechanism reproduce-ablation reproduce-table1
 # The verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
 # the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 reproduce-verdict: $(STAMP)
-	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

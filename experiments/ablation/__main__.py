@@ -67,7 +67,10 @@ def main(argv=None):
 
     t0 = time.time()
     size = c.QUICK if args.quick else c.FULL
-    programs = c.make_programs(args.quick)
+    from experiments.common.backend import DEFAULT_BACKEND, on_backend
+
+    programs = {name: [c.Run(r.method, r.variant, on_backend(r.spec, args.backend)) for r in runs]
+                for name, runs in c.make_programs(args.quick).items()}
     folder = output_folder(args, "ablation")
     results = run_joint_programs({name: [run.spec for run in runs] for name, runs in programs.items()},
                                  checkpoint_dir(), args.jobs)
@@ -78,7 +81,12 @@ def main(argv=None):
     rows = readout.per_seed_rows(runs, flat, reads, size["last"])
     table = readout.summary(rows)
     md = readout.markdown(table)  # every read-out computed before the first file is written
-    check = readout.reference_check(runs, flat) if not args.quick else {"identical": None, "note": "--quick"}
+    if args.quick:
+        check = {"identical": None, "note": "--quick"}
+    elif args.backend != DEFAULT_BACKEND:  # the committed budget curves were trained on C
+        check = {"identical": None, "note": f"backend {args.backend}: the reference run is C's"}
+    else:
+        check = readout.reference_check(runs, flat)
     os.makedirs(folder, exist_ok=True)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
     atomic_write_csv(os.path.join(folder, "summary.csv"), table)
@@ -86,7 +94,7 @@ def main(argv=None):
     readout.plot(runs, flat, size["last"], os.path.join(folder, "curves.png"), TITLE)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"protocol": "results/study/protocol.md (amendments 9 and 10)", "what": "ablation, not the paper's method",
-                "quick": args.quick, "jobs": args.jobs, "last_episodes": size["last"], "sigma": c.SIGMA,
+                "quick": args.quick, "jobs": args.jobs, "backend": args.backend, "last_episodes": size["last"], "sigma": c.SIGMA,
                 "preset": c.PRESET, "scenario": c.SCENARIO, "reads": dict(reads),
                 "variants": {v: {"episodes_per_update": k, "return_normalisation": n} for v, (k, n) in c.VARIANTS.items()},
                 "runs": [{"method": run.method, "variant": run.variant, "program": name, "run_key": run.spec.key(),

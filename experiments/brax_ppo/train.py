@@ -71,7 +71,8 @@ def parse_args(argv=None):
     p.add_argument("--evals", type=int, default=10, help="Brax evaluations during training (default %(default)s)")
     p.add_argument("--eval-episodes", type=int, default=32, help="episodes per evaluation (default %(default)s)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="output folder (default results/brax_ppo/<env>)")
+    p.add_argument("--out", default=None, help="output folder (default results/brax_ppo/<env>; "
+                                              "results/mjx/brax_ppo/<env> with --backend mjx)")
     args = p.parse_args(argv)
     for name in ("steps", "num_envs", "evals", "eval_episodes"):
         if getattr(args, name) < 1:
@@ -150,7 +151,9 @@ def main(argv=None):
     episode_length = env.config.episode_length
     settings = brax_settings(args, episode_length)
     fresh_layouts = has_random_layouts(env.config)
-    out = args.out or os.path.join("results", "brax_ppo", args.env)
+    from experiments.common.backend import backend_folder
+
+    out = args.out or backend_folder(os.path.join("results", "brax_ppo", args.env), args.backend)
     t0 = time.time()
     progress = []
 

@@ -1,5 +1,6 @@
 """The flags every training experiment's CLI shares (the verdict, the ablation): --quick for a
-smoke test under results/quick/, --jobs for joint programs run at once, --out for the folder."""
+smoke test under results/quick/, --jobs for joint programs run at once, --out for the folder,
+--backend for the physics engine (experiments/common/backend.py)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,9 @@ def experiment_parser(prog: str, description: str, target: str, quick_help: str)
     p.add_argument("--jobs", type=positive_int, default=2,
                    help="joint programs run at once (default 2: both cores busy; results do not depend on it)")
     p.add_argument("--out", default=None, help=f"output folder (default results/{target} or results/quick/{target})")
+    from experiments.common.backend import add_backend_argument
+
+    add_backend_argument(p)
     return p
 
 
@@ -52,4 +56,8 @@ def compile_for_a_smoke_test() -> str:
 
 
 def output_folder(args, target: str) -> str:
-    return args.out or os.path.join("results", *(["quick"] if args.quick else []), target)
+    """--out, else results/[quick/]<target>, under results/[quick/]<backend>/ off the C engine."""
+    from experiments.common.backend import DEFAULT_BACKEND, backend_folder
+
+    default = os.path.join("results", *(["quick"] if args.quick else []), target)
+    return args.out or backend_folder(default, getattr(args, "backend", DEFAULT_BACKEND))

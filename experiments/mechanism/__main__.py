@@ -29,7 +29,9 @@ def parse_args(argv=None):
                         f"(default {protocol.EPISODES}; {QUICK['episodes']} with --quick)")
     p.add_argument("--out", default=None,
                    help="output folder (default results/mechanism, or results/quick/mechanism with --quick)")
-    args = p.parse_args(argv)
+    from experiments.common.backend import add_backend_argument
+
+    args = add_backend_argument(p).parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     return args
@@ -46,8 +48,10 @@ def main(argv=None):
     seeds = QUICK["init_seeds"] if args.quick else protocol.INIT_SEEDS
     episodes = args.episodes or (QUICK["episodes"] if args.quick else protocol.EPISODES)
     per_seed = math.ceil(episodes / len(seeds))
-    env_options = {"backend": "c", **({"episode_length": QUICK["episode_length"]} if args.quick else {})}
-    folder = args.out or os.path.join("results", *(["quick"] if args.quick else []), "mechanism")
+    env_options = {"backend": args.backend, **({"episode_length": QUICK["episode_length"]} if args.quick else {})}
+    from experiments.common.cli import output_folder
+
+    folder = output_folder(args, "mechanism")
     os.makedirs(folder, exist_ok=True)
 
     t0, rows, fractions, timings, lengths = time.time(), [], {}, {}, {}

@@ -44,17 +44,20 @@ def main(argv=None):
     parser.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESETS,
                         help=f"env and algorithm preset (default {DEFAULT_PRESET!r}: the one results/study/ selected; "
                              "'literal': the paper read literally); non-literal results go to results/<preset>/")
+    from experiments.common.backend import add_backend_argument
+
+    add_backend_argument(parser)  # fig1 computes reward surfaces only: no engine, results/fig1/ always
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.target in ("fig2", "fig3", "budget"):
         from experiments.paper.fig2_fig3 import figure_curves
 
-        figure_curves(args.target, args.quick, args.jobs, args.preset)
+        figure_curves(args.target, args.quick, args.jobs, args.preset, args.backend)
     elif args.target == "table1":
         from experiments.paper.table1 import table1
 
-        table1(args.quick, args.jobs, args.preset)
+        table1(args.quick, args.jobs, args.preset, args.backend)
     elif args.target == "fig1":
         from experiments.paper.fig1 import fig1
 
@@ -62,11 +65,11 @@ def main(argv=None):
     else:
         from experiments.paper.fig4 import fig4
 
-        fig4(args.quick, args.jobs, args.preset)
+        fig4(args.quick, args.jobs, args.preset, args.backend)
     from experiments.common.reproduced import report
     from experiments.paper.settings import out_dir
 
-    report(out_dir("fig1", False) if args.target == "fig1" else out_dir(args.target, args.quick, args.preset))
+    report(out_dir("fig1", False) if args.target == "fig1" else out_dir(args.target, args.quick, args.preset, args.backend))
 
 
 if __name__ == "__main__":

@@ -113,14 +113,14 @@ def program_seconds(results):
     return out
 
 
-def figure_curves(figure, quick, jobs=None, preset="literal"):
+def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     """Train (or resume) the figure's sweeps; write curves.csv, summary.csv, the PNG and the manifest."""
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
     jobs = jobs or default_jobs()
-    results = train_all(figure, quick, jobs=jobs, preset=preset)
-    folder = out_dir(figure, quick, preset)
+    results = train_all(figure, quick, jobs=jobs, preset=preset, backend=backend)
+    folder = out_dir(figure, quick, preset, backend)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
     atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
@@ -128,7 +128,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal"):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "preset": preset, "jobs": jobs, "methods": METHODS,
+        config={"figure": figure, "quick": quick, "preset": preset, "backend": backend, "jobs": jobs, "methods": METHODS,
                 "scenarios": sorted({sc for _, sc in results}),
                 "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": spec.num_updates,
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update

@@ -62,7 +62,7 @@ def draw_scenario(ax, fig, env, rng, paths):
     ax.set_ylabel("y (m)")
 
 
-def fig4(quick, jobs=None, preset="literal"):
+def fig4(quick, jobs=None, preset="literal", backend="c"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -71,7 +71,7 @@ def fig4(quick, jobs=None, preset="literal"):
     from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
 
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs, preset=preset)
+    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     rng = jax.random.PRNGKey(EPISODE_RNG)
     for ax, scenario in zip(axes, SCENARIOS):
@@ -97,11 +97,11 @@ def fig4(quick, jobs=None, preset="literal"):
     fig.suptitle(f"Fig. 4 reproduction ({preset} preset): one episode per scenario, seed-0 policies (mean action) "
                  "and the planners")
     fig.tight_layout()
-    folder = out_dir("fig4", quick, preset)
+    folder = out_dir("fig4", quick, preset, backend)
     atomic_savefig(fig, os.path.join(folder, "fig4.png"), dpi=110)
     plt.close(fig)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "fig4", "quick": quick, "preset": preset, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
+        config={"target": "fig4", "quick": quick, "preset": preset, "backend": backend, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
                 "actions": "policy mean, project_inf_norm onto the action bound; planners as they act"},
         seeds=[0], wall_time_s=time.time() - t0, outputs=["fig4.png"]))
     print(f"wrote {folder}/fig4.png")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 import envs
+from experiments.common.backend import DEFAULT_BACKEND, backend_folder, with_backend
 from experiments.common.presets import ALGO_PRESETS, DEFAULT_PRESET, PRESETS, check_preset  # noqa: F401
 from htron_jax.train import METHODS as _METHOD_CONFIGS
 from htron_jax.train import make_config, make_trainer
@@ -44,11 +45,11 @@ def settings(quick: bool):
     return QUICK if quick else FULL
 
 
-def out_dir(target: str, quick: bool, preset: str = "literal"):
+def out_dir(target: str, quick: bool, preset: str = "literal", backend: str = DEFAULT_BACKEND):
     """results/<target> for the literal preset, results/<preset>/<target> otherwise; --quick
-    under results/quick/."""
+    under results/quick/; a backend other than C under results/[quick/]<backend>/."""
     parts = (["quick"] if quick else []) + ([] if preset == "literal" else [preset]) + [target]
-    return os.path.join(ROOT, *parts)
+    return backend_folder(os.path.join(ROOT, *parts), backend)
 
 
 def checkpoint_dir():
@@ -60,9 +61,9 @@ def sigma_for(method: str, figure: str) -> float:
     return 0.5 if (figure == "fig3" and method in GAUSSIAN) else 0.25
 
 
-def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1):
+def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1, backend=DEFAULT_BACKEND):
     """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
-    written out in the spec (so its key and manifest name every value)."""
+    written out in the spec (so its key and manifest name every value), on `backend`."""
     from experiments.sweeps.runner import RunSpec
 
     s = settings(quick)
@@ -70,7 +71,7 @@ def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1):
     algo = tuple(sorted(ALGO_PRESETS[preset].get(method, {}).items()))
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
                    num_updates=budget_factor * s["num_updates"], chunk_updates=budget_factor * s["chunk_updates"],
-                   env_overrides=(("backend", "c"),) + env, algo_overrides=algo)
+                   env_overrides=with_backend((("backend", "c"),) + env, backend), algo_overrides=algo)
 
 
 def env_config(spec):

@@ -220,11 +220,11 @@ def end_states_markdown(rows):
     return "\n".join(lines) + "\n"
 
 
-def table1(quick, jobs=None, preset="literal"):
+def table1(quick, jobs=None, preset="literal", backend="c"):
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs, preset=preset)
+    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend)
     s = settings(quick)
     rows, counts = [], []
     for scenario in SCENARIOS:
@@ -242,13 +242,13 @@ def table1(quick, jobs=None, preset="literal"):
             rows.append(table_row(scenario, name, m, **{f"success_rate_mean_action{k}": float("nan") for k in (
                 "_pct", "_ci95_low_pct", "_ci95_high_pct", "_cluster95_low_pct", "_cluster95_high_pct")}))
             counts += per_seed_counts(scenario, name, s["seeds"], m)
-    folder = out_dir("table1", quick, preset)
+    folder = out_dir("table1", quick, preset, backend)
     atomic_write_csv(os.path.join(folder, "table1.csv"), rows)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), counts)
     atomic_write_text(os.path.join(folder, "table1.md"), table_markdown(rows))
     atomic_write_text(os.path.join(folder, "end_states.md"), end_states_markdown(rows))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "table1", "quick": quick, "preset": preset, "policies_from": "fig2 sweeps (sigma 0.25)",
+        config={"target": "table1", "quick": quick, "preset": preset, "backend": backend, "policies_from": "fig2 sweeps (sigma 0.25)",
                 "episodes_per_seed": s["eval_episodes_per_seed"],
                 "eval_episodes": "every row on the same episodes: seed s's policy and every planner on the resets "
                                  "of PRNGKey(10000 + s) (table1.eval_key)",

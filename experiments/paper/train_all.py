@@ -7,6 +7,7 @@ first trains them."""
 from __future__ import annotations
 
 
+from experiments.common.backend import DEFAULT_BACKEND
 from experiments.paper.settings import FIGURES, METHODS, checkpoint_dir, run_spec, settings, sigma_for
 
 # Relative cost of a scenario (measured on 2 cores): the lidar makes obstacles the slowest.
@@ -22,17 +23,18 @@ def default_jobs():
     return 2
 
 
-def groups_of(figure, quick, methods, scenarios, preset="literal"):
+def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAULT_BACKEND):
     """{(scenario, sigmas): [RunSpec, ...]}: the specs that can share one joint program."""
     groups = {}
     for scenario in scenarios:
         for method in methods:
-            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset, FIGURES[figure][1])
+            spec = run_spec(method, scenario, sigma_for(method, figure), quick, preset, FIGURES[figure][1], backend)
             groups.setdefault((scenario, spec.sigmas), []).append(spec)
     return groups
 
 
-def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=None, preset="literal"):
+def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=None, preset="literal",
+              backend=DEFAULT_BACKEND):
     """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 2), each C physics pool then gets
@@ -43,13 +45,13 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
 
     scenarios = scenarios or FIGURES[figure][0]
     n_seeds = len(settings(quick)["seeds"])
-    groups = groups_of(figure, quick, methods, scenarios, preset)
+    groups = groups_of(figure, quick, methods, scenarios, preset, backend)
     order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that
     # program: loaded when Fig. 2 finished it, resumed when it was stopped, trained whole when
     # Fig. 3 runs first (Fig. 2 then loads it). A joint program gives each run exactly what it
     # gives alone, so no run is ever trained twice, whichever figure runs first.
-    fig2 = groups_of("fig2", quick, methods, scenarios, preset) if figure != "fig2" else {}
+    fig2 = groups_of("fig2", quick, methods, scenarios, preset, backend) if figure != "fig2" else {}
     wanted = {key: {s.key() for s in groups[key]} for key in groups}
     for key in groups:
         cover = fig2.get(key)

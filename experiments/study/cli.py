@@ -33,12 +33,14 @@ def reading_folder(root, label):
     return os.path.join(root, "learning", slug(label))
 
 
-def stage_learning(quick, jobs=None):
+def stage_learning(quick, jobs=None, backend="c"):
     """Every reading not yet complete, trained together (experiments.sweeps.many): readings that
     share an env share joint programs; each still gets its own sweep folder and command."""
     from experiments.sweeps.many import run_commands
 
-    s, trained, argvs = settings(quick), [], []
+    from experiments.common.backend import backend_argv
+
+    s, trained, argvs = settings(quick, backend), [], []
     for label, env_args, algo_args, methods in readings(quick):
         done = reading_folder(s["root"], label)
         if all(os.path.exists(os.path.join(done, f)) for f in ("episodes.csv", "manifest.json")):
@@ -47,7 +49,8 @@ def stage_learning(quick, jobs=None):
         trained.append(label)
         argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", s["seeds"],
                 "--sigmas", "0.25", "--updates", str(s["updates"]), "--out", reading_folder(s["root"], label)]
-        argvs.append(argv + (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else []))
+        argvs.append(argv + (["--env", *env_args] if env_args else []) + (["--algo", *algo_args] if algo_args else [])
+                     + backend_argv(backend))
     if argvs:
         print(f"== readings: {', '.join(trained)}", flush=True)
         run_commands(argvs, os.path.join(s["root"], "learning", "checkpoints"), jobs)
@@ -105,7 +108,7 @@ def learnability_folder(root, label):
 R3_AT_ONCE = 2  # R3 candidates trained together (amendment 6)
 
 
-def stage_learnability(quick, jobs=None):
+def stage_learnability(quick, jobs=None, backend="c"):
     """R3 for the first reading (protocol order) that passes R4; the next one if it fails. Then
     on the literal reading, as evidence only (amendment 3): it fails R4, so it is never chosen.
     Amendment 6 (speed only): candidates train R3_AT_ONCE at a time, the literal run beside the
@@ -116,9 +119,10 @@ def stage_learnability(quick, jobs=None):
     from experiments.common.provenance import atomic_write_json
     from experiments.study.plot import plot_learnability
     from experiments.study.rules import r3_learnable
+    from experiments.common.backend import backend_argv
     from experiments.sweeps.many import run_commands
 
-    s = settings(quick)
+    s = settings(quick, backend)
     r4, results, loaded = r4_results(s["root"], readings(quick)), {}, []
     complete = lambda label: all(os.path.exists(os.path.join(learnability_folder(s["root"], label), f))  # noqa: E731
                                  for f in ("eval.csv", "manifest.json"))
@@ -134,7 +138,7 @@ def stage_learnability(quick, jobs=None):
                           "--sigmas", "0.25",
                           "--updates", str(s["learn_updates"]), "--algo", "learning_rate=3e-4,1e-3,3e-3", *algo_args,
                           "--eval-episodes", str(s["eval_episodes"]), "--out", learnability_folder(s["root"], label)]
-                         + (["--env", *env_args] if env_args else []))
+                         + (["--env", *env_args] if env_args else []) + backend_argv(backend))
             print(f"== R3 on reading: {label}{' (evidence only)' if label == 'literal' else ''}", flush=True)
         if argvs:
             run_commands(argvs, os.path.join(s["root"], "learnability", "checkpoints"), jobs)
@@ -169,11 +173,11 @@ def eval_rows(path):
 
 
 # ---- selection ---------------------------------------------------------------------------------
-def stage_select(quick):
+def stage_select(quick, backend="c"):
     from experiments.common.provenance import atomic_write_json, atomic_write_text
     from experiments.study.rules import choose_planner_value, choose_reading
 
-    s, t0 = settings(quick), time.time()
+    s, t0 = settings(quick, backend), time.time()
     planners = read_csv(os.path.join(s["root"], "planners.csv"))
     from experiments.study.plot import plot_planners
 
@@ -213,35 +217,37 @@ def main(argv=None):
     p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "tune", "all"])
     p.add_argument("--quick", action="store_true", help="tiny sizes under results/quick/study: a smoke test")
     p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
-    args = p.parse_args(argv)
+    from experiments.common.backend import add_backend_argument
+
+    args = add_backend_argument(p).parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         p.error(f"--jobs must be >= 1, got {args.jobs}")
     t0 = time.time()
     if args.stage in ("planners", "all"):
         from experiments.study.planners import stage_planners
 
-        stage_planners(args.quick)
+        stage_planners(args.quick, args.backend)
     loaded = []  # readings and R3 runs this run found complete (so `all` was not from scratch)
     if args.stage in ("learning", "all"):
         t1 = time.time()
-        trained = stage_learning(args.quick, args.jobs)
+        trained = stage_learning(args.quick, args.jobs, args.backend)
         loaded += [r[0] for r in readings(args.quick) if r[0] not in trained]
-        write_manifest(settings(args.quick)["root"], "learning",
+        write_manifest(settings(args.quick, args.backend)["root"], "learning",
                        {"readings": [(r[0], r[1], r[2], list(r[3])) for r in readings(args.quick)], "scenario": "goal",
                         "trained_by_this_run": trained,
                         "note": "other readings were complete and loaded; each learning/<reading>/manifest.json "
                                 "has its own training run"},
                        list(range(100, 106)), t1, ["learning.csv", "learning.png", "learning/*/"])
     if args.stage in ("learnability", "all"):
-        loaded += [f"R3 {label}" for label in stage_learnability(args.quick, args.jobs)]
+        loaded += [f"R3 {label}" for label in stage_learnability(args.quick, args.jobs, args.backend)]
     if args.stage in ("select", "all"):
-        stage_select(args.quick)
+        stage_select(args.quick, args.backend)
     if args.stage in ("tune", "all"):
         from experiments.study.tune import stage_tune_chosen
 
-        stage_tune_chosen(args.quick, args.jobs)
+        stage_tune_chosen(args.quick, args.jobs, args.backend)
     if args.stage == "all":  # the end-to-end time that bench-reproduce reports
-        write_manifest(settings(args.quick)["root"], "all", {"loaded": loaded, "from_scratch": not loaded},
+        write_manifest(settings(args.quick, args.backend)["root"], "all", {"loaded": loaded, "from_scratch": not loaded},
                        list(range(100, 106)), t0, ["manifest_planners.json", "manifest_learning.json",
                                                    "learnability.json", "manifest_select.json", "manifest_tune.json"])
     print(f"study stage {args.stage} done in {time.time() - t0:.0f} s")

@@ -17,13 +17,13 @@ SUCCESS_TOL, STEPS_TOL = 15.0, 0.25
 
 
 # ---- R1 / R2: planners ---------------------------------------------------------------------
-def planner_rows(scenario, overrides, n_episodes):
+def planner_rows(scenario, overrides, n_episodes, backend="c"):
     import jax
 
     import envs
     from htron_jax.planners import evaluate_planner, make_planner
 
-    env = envs.make(f"htron_{scenario}", backend="c", **overrides)
+    env = envs.make(f"htron_{scenario}", backend=backend, **overrides)
     rows = []
     for name in ("dwa", "ego_graph"):
         m = evaluate_planner(env, make_planner(name, env), jax.random.PRNGKey(20_000), n_episodes,
@@ -45,21 +45,22 @@ def planner_rows(scenario, overrides, n_episodes):
     return rows
 
 
-def stage_planners(quick):
+def stage_planners(quick, backend="c"):
     from experiments.study.protocol import planner_axes, settings, write_csv, write_manifest
 
-    s, t0, rows, done = settings(quick), time.time(), [], {}
+    s, t0, rows, done = settings(quick, backend), time.time(), [], {}
     for scenario, axes in planner_axes(quick).items():
         for axis, values in axes:
             for label, overrides in values:
                 key = (scenario, json.dumps(overrides, sort_keys=True))  # the literal value is on every axis
                 if key not in done:  # same env, same rng: the same rows
-                    done[key] = planner_rows(scenario, overrides, s["planner_episodes"])
+                    done[key] = planner_rows(scenario, overrides, s["planner_episodes"], backend)
                 for r in done[key]:
                     rows.append(dict(scenario=scenario, axis=axis, value=label, overrides=json.dumps(overrides), **r))
                     print(" | ".join(str(v) for v in rows[-1].values()), flush=True)
     write_csv(rows, os.path.join(s["root"], "planners.csv"))
     write_manifest(s["root"], "planners", {"axes": {k: [(a, [l for l, _ in v]) for a, v in ax]
                                                      for k, ax in planner_axes(quick).items()},
-                                            "episodes": s["planner_episodes"], "rng": "PRNGKey(20000)"},
+                                            "episodes": s["planner_episodes"], "rng": "PRNGKey(20000)",
+                                            "backend": backend},
                    [], t0, ["planners.csv"])

@@ -66,14 +66,19 @@ READINGS = [
 ]
 
 
-def settings(quick):
-    """Full sizes, or --quick: the first two values of each axis, tiny budgets (a smoke test)."""
+def settings(quick, backend="c"):
+    """Full sizes, or --quick: the first two values of each axis, tiny budgets (a smoke test);
+    off the C engine under results/[quick/]<backend>/study."""
+    from experiments.common.backend import backend_folder
+
     if quick:
-        return dict(root=os.path.join("results", "quick", "study"), planner_episodes=4, updates=4, seeds="100-101",
-                    learn_updates=8, learn_seeds="100", eval_episodes=2, axis_values=2, readings=2)
-    return dict(root=os.path.join("results", "study"), planner_episodes=102, updates=120, seeds=STUDY_SEEDS,
-                learn_updates=1200, learn_seeds=LEARNABILITY_SEEDS, eval_episodes=20, axis_values=None,
-                readings=None)
+        s = dict(root=os.path.join("results", "quick", "study"), planner_episodes=4, updates=4, seeds="100-101",
+                 learn_updates=8, learn_seeds="100", eval_episodes=2, axis_values=2, readings=2)
+    else:
+        s = dict(root=os.path.join("results", "study"), planner_episodes=102, updates=120, seeds=STUDY_SEEDS,
+                 learn_updates=1200, learn_seeds=LEARNABILITY_SEEDS, eval_episodes=20, axis_values=None,
+                 readings=None)
+    return dict(s, root=backend_folder(s["root"], backend), backend=backend)
 
 
 def readings(quick):

@@ -45,6 +45,7 @@ def choose_learning_rate(rows, last=LAST):
 def stage_tune(settings, reading, jobs=None):
     """Tune every method in `reading` = (label, env args, algo args); writes tuning.json/.md."""
     from experiments.common.provenance import atomic_write_json, atomic_write_text
+    from experiments.common.backend import backend_argv
     from experiments.study.protocol import METHODS, read_csv, slug, write_manifest
     from experiments.sweeps.many import run_commands
 
@@ -63,7 +64,7 @@ def stage_tune(settings, reading, jobs=None):
                 "--sigmas", "0.25",
                 "--updates", str(settings["updates"]), "--out", out,
                 "--algo", "learning_rate=" + ",".join(map(str, grid)), *algo_args]
-        argvs.append(argv + (["--env", *env_args] if env_args else []))
+        argvs.append(argv + (["--env", *env_args] if env_args else []) + backend_argv(settings["backend"]))
         print(f"== tuning {' '.join(methods)}: learning rates {list(grid)}", flush=True)
     outs = run_commands(argvs, os.path.join(root, "tuning", "checkpoints"), jobs)  # all grids' programs at once
     for out, methods in zip(outs, by_grid.values()):
@@ -83,11 +84,11 @@ def stage_tune(settings, reading, jobs=None):
     return json.loads(json.dumps(chosen))
 
 
-def stage_tune_chosen(quick, jobs=None):
+def stage_tune_chosen(quick, jobs=None, backend="c"):
     """The protocol's tuning, in the reading `select` chose; nothing when it chose none."""
     from experiments.study.protocol import readings, settings
 
-    s = settings(quick)
+    s = settings(quick, backend)
     with open(os.path.join(s["root"], "selection.json")) as f:
         label = json.load(f)["reading"]
     if label is None:

@@ -7,8 +7,9 @@
 Seeds: ranges and lists (0-19, 0,3,7, 100-105). --preset (default calibrated, as make
 reproduce-*) sets both halves: its env options and each method's tuned fields (its learning
 rate); --preset literal reads the paper literally. --algo takes any field of the methods'
-configs (a field only some methods have applies to those), --env any NavConfig field (backend
-defaults to c); both win over the preset. A comma list is a grid axis; tuple-valued fields
+configs (a field only some methods have applies to those), --env any NavConfig field; both win
+over the preset. --backend mjx trains on MJX (default c, under results/mjx/sweeps/); --env
+backend=c,mjx makes the engine a grid axis instead. A comma list is a grid axis; tuple-valued fields
 (goal_xy, start_xy, goal_distance_range, hidden_sizes) separate values with ';' (quote it) or
 '/' and components with ','.
 
@@ -47,6 +48,7 @@ from experiments.sweeps import grid as g
 from experiments.sweeps.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
                                 episodes_per_update, float_leaves)
 from envs.presets import preset_overrides
+from experiments.common.backend import DEFAULT_BACKEND, add_backend_argument, backend_folder, check_backend
 from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides
 from htron_jax.config import check_action_bound
 from htron_jax.train import make_config
@@ -79,6 +81,7 @@ class Grid:
     updates: int
     chunk: int
     preset: str = DEFAULT_PRESET  # both halves of it under the --env and --algo values
+    backend: str = "c"  # --backend: the engine of every cell (an --env backend axis wins)
 
     @property
     def axes(self):
@@ -119,8 +122,11 @@ def parse_grid(args) -> Grid:
             raise ValueError(f"--{option} must be a positive integer, got {v}")
     if args.preset not in PRESETS:
         raise ValueError(f"--preset must be one of {sorted(PRESETS)}, got {args.preset!r}")
+    backend = getattr(args, "backend", None)
+    if backend is not None and any(k == "backend" for k, _ in env):
+        raise ValueError(f"--backend {backend} and an --env backend axis: give the engine once")
     return Grid(methods, scenarios, g.parse_seeds(args.seeds), g.parse_floats(args.sigmas, "--sigmas"),
-                algo, env, args.updates, args.chunk, args.preset)
+                algo, env, args.updates, args.chunk, args.preset, check_backend(backend or DEFAULT_BACKEND))
 
 
 def make_cells(grid: Grid) -> list:
@@ -139,7 +145,7 @@ def make_cells(grid: Grid) -> list:
                 preset_algo = tuple((k, v) for k, v in sorted(algo_overrides(grid.preset, method).items())
                                     if k not in explicit)
                 algo_over, env_fixed = preset_algo + fixed[:len(static)], fixed[len(static):]
-                env_over = {**DEFAULT_ENV, **preset_overrides(grid.preset, scenario), **dict(env_fixed)}
+                env_over = {**DEFAULT_ENV, "backend": grid.backend, **preset_overrides(grid.preset, scenario), **dict(env_fixed)}
                 spec = RunSpec(method, scenario, grid.seeds, grid.sigmas, grid.updates, grid.chunk,
                                tuple(env_over.items()), algo_over, floats)
                 cell = Cell(spec, fixed, 0)
@@ -164,7 +170,7 @@ def default_out(grid: Grid) -> str:
     name = re.sub(r"[^A-Za-z0-9._=+-]", "_", "_".join(parts))
     if len(name) > 120:
         name = name[:100] + "_" + hashlib.sha1(name.encode()).hexdigest()[:8]
-    return os.path.join("results", "sweeps", name)
+    return backend_folder(os.path.join("results", "sweeps", name), grid.backend)
 
 
 def run_axes(grid: Grid, cell: Cell):
@@ -251,6 +257,7 @@ def parser():
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
     p.add_argument("--algo", nargs="*", default=[], metavar="FIELD=V[,V...]", help="algorithm config fields")
     p.add_argument("--env", nargs="*", default=[], metavar="FIELD=V[,V...]", help="NavConfig fields")
+    add_backend_argument(p, default=None)
     p.add_argument("--preset", default=DEFAULT_PRESET,
                    help=f"{' or '.join(sorted(PRESETS))} (default {DEFAULT_PRESET}, as make reproduce-*): its env "
                         "options and each method's tuned fields, under the --env and --algo values")
@@ -311,7 +318,7 @@ def write_outputs(command: Command, results, programs, jobs, t0, **extra):
     atomic_write_json(os.path.join(out, "manifest.json"), manifest(
         config={"methods": grid.methods, "scenarios": grid.scenarios, "preset": grid.preset, "sigmas": grid.sigmas,
                 "algo_axes": {k: fmt[k] for k, _ in grid.algo}, "env_axes": {k: fmt[k] for k, _ in grid.env},
-                "default_env": DEFAULT_ENV, "num_updates": grid.updates, "chunk_updates": grid.chunk,
+                "default_env": DEFAULT_ENV, "backend": grid.backend, "num_updates": grid.updates, "chunk_updates": grid.chunk,
                 "jobs": jobs, "eval_episodes": args.eval_episodes, "summary_last_episodes": LAST,
                 "programs": programs, "run_keys": {c.label: r.spec.key() for c, r in zip(cells, results)},
                 "specs": {c.label: c.spec.as_dict() for c in cells}},

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
 
+import dataclasses
 import json
 import os
 import sys
@@ -81,8 +82,11 @@ def main(argv=None):
     from experiments.verdict import readout
 
     t0 = time.time()
+    from experiments.common.backend import on_backend
+
     try:
-        cells = c.make_cells(args.quick)
+        cells = [dataclasses.replace(cell, specs=tuple(on_backend(s, args.backend) for s in cell.specs))
+                 for cell in c.make_cells(args.quick)]
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
     size = c.QUICK if args.quick else c.FULL
@@ -94,7 +98,7 @@ def main(argv=None):
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"protocol": "results/study/protocol.md (amendments 8 and 10)", "quick": args.quick, "jobs": args.jobs,
-                "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
+                "backend": args.backend, "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
                 "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
                                       "run_keys": {s.method: s.key() for s in cell.specs},
                                       "env_overrides": dict(cell.specs[0].env_overrides),
