@@ -128,7 +128,7 @@ def test_bench_gpu_without_an_accelerator_writes_nothing(tmp_path, capsys):
     assert not out.exists() and "no accelerator" in capsys.readouterr().out
 
 
-@pytest.mark.slow  # QUICK Fig. 2 on MJX from scratch: MJX compiles slowly on CPU (docs/reproducing.md, "On a GPU")
+@pytest.mark.slow  # QUICK Fig. 2 on MJX from scratch: ~53 min on the shared 2-core CPU (docs/reproducing.md, "On a GPU")
 def test_quick_fig2_runs_on_mjx(tmp_path):
     """The whole target in a scratch folder: every scenario (per-episode layouts, the obstacle
     lidar, terrain) trains on MJX, and its manifest records the engine and the MJX keys."""
