@@ -5,9 +5,17 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar reproduce-fig1 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
+
+# SCHEDULER=tcp://host:8786 runs every training program of these targets as a task on that Dask
+# cluster (docs/cluster.md); without it they train in this process.
+CLUSTER_TARGETS := sweep study reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget \
+                   reproduce-ablation reproduce-verdict reproduce-mechanism reproduce-control
+ifneq ($(SCHEDULER),)
+$(CLUSTER_TARGETS): export DASK_SCHEDULER_ADDRESS = $(SCHEDULER)
+endif
 
 venv: $(STAMP)
 $(STAMP): pyproject.toml
@@ -71,6 +79,11 @@ bench-joint: $(STAMP)
 # ARGS="--baseline-rev main" times envs/lidar.py at another revision beside it.
 bench-lidar: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
+
+# The Dask cluster engine vs the in-process one: 4 equal programs on 1 worker x 1 CPU, 2 workers
+# x 1 CPU and in-process (results/bench/cluster.json; docs/cluster.md).
+bench-cluster: $(STAMP)
+	timeout 1500 $(VPY) -m experiments.bench.cluster $(ARGS)
 
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce

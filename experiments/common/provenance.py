@@ -170,6 +170,11 @@ def _inside_repo(path):
 STARTED_AT = git_state()
 
 
+# How this process's training programs ran, one record per batch of programs (the engine, its
+# resources, each task's worker): experiments/sweeps/cluster.py appends, every manifest carries them.
+ENGINE_RUNS: list = []
+
+
 def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
     """What a reader needs to trace a number back to the command that made it. The commit is
     the one checked out when this process started (see STARTED_AT); if HEAD moved while it ran,
@@ -191,5 +196,6 @@ def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
         "wall_time_s": round(wall_time_s, 2),
         # XLA's flags can change what a program computes (README, Tests): recorded when set
         **({"xla_flags": os.environ["XLA_FLAGS"]} if os.environ.get("XLA_FLAGS") else {}),
+        **({"engine": list(ENGINE_RUNS)} if ENGINE_RUNS else {}),
         **extra,
     })

@@ -39,7 +39,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
     """
     from experiments.sweeps.joint import joint_task
-    from experiments.sweeps.thread_pool import run_in_threads
+    from experiments.sweeps.cluster import run_programs
 
     scenarios = scenarios or FIGURES[figure][0]
     n_seeds = len(settings(quick)["seeds"])
@@ -60,7 +60,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
         name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}"
         return joint_task(name, groups[key], checkpoint_dir(), n_seeds * len(groups[key]))
 
-    results = run_in_threads([task(k) for k in order], jobs or default_jobs())
+    results = run_programs([task(k) for k in order], jobs or default_jobs())
     out = {(r.spec.method, key[0]): r for key, group in zip(order, results) for r in group
            if r.spec.key() in wanted[key]}
     return {(m, sc): out[(m, sc)] for sc in scenarios for m in methods}

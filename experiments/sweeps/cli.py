@@ -16,7 +16,8 @@ Each cell (method, scenario, static values) vmaps seeds x sigmas x every float h
 of --algo (learning_rate, gamma, grad_clip, ...); ints, strings, tuples and every --env field
 make one cell per value. Cells that differ only in method and static --algo values train in ONE
 joint program (experiments/sweeps/many.py; each cell's numbers are the ones it gives alone,
-so --separate changes only the speed). Programs run --jobs at a time in threads and checkpoint
+so --separate changes only the speed). Programs run --jobs at a time in threads (or as tasks on
+a Dask cluster with --scheduler: the same bytes) and checkpoint
 every --chunk updates: rerun the same command to resume a killed sweep. Writes to
 --out: episodes.csv (one row per training episode, a column per axis, then every episode
 metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and manifest.json.
@@ -261,6 +262,9 @@ def parser():
     p.add_argument("--checkpoints", default=None,
                    help="checkpoint folder (default OUT/checkpoints; results/checkpoints shares the reproduction's)")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="programs run at once (default min(4, CPUs))")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://host:8786): each program is one task on its cluster "
+                        "(default $DASK_SCHEDULER_ADDRESS, else in this process; docs/cluster.md)")
     p.add_argument("--eval-episodes", type=int, default=0, help="also evaluate each policy's mean action")
     p.add_argument("--separate", action="store_true",
                    help="one program per cell (default: cells that differ only in method and --algo values "
@@ -331,7 +335,7 @@ def main(argv=None):
     from experiments.sweeps.programs import train_cells
 
     results, programs = train_cells(command.cells, args.checkpoints or os.path.join(command.out, "checkpoints"),
-                                    args.jobs, joint=not args.separate)
+                                    args.jobs, joint=not args.separate, scheduler=args.scheduler)
     programs = list(dict.fromkeys(programs))
     return write_outputs(command, results, programs, min(args.jobs, len(programs)), t0)
 

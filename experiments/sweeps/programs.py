@@ -7,14 +7,17 @@ from __future__ import annotations
 
 from experiments.sweeps.joint import SHARED_FIELDS, joint_task
 from experiments.sweeps.runner import run_sweep
-from experiments.sweeps.thread_pool import Task, run_in_threads
+from experiments.sweeps.thread_pool import Task
 
 
-def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
+def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True, scheduler=None):
     """(SweepResult, program label) of each cell: every cell trained or resumed, `jobs` programs at
     once (experiments.sweeps.thread_pool), longest first. With `joint`, cells whose specs differ only in
     method and algo overrides (experiments.sweeps.joint.SHARED_FIELDS) share ONE program, whose numbers
-    are bit-identical to each cell's own; a spec given twice is trained once."""
+    are bit-identical to each cell's own; a spec given twice is trained once. `scheduler`: a Dask
+    scheduler's address (experiments.sweeps.cluster; default $DASK_SCHEDULER_ADDRESS, else in-process)."""
+    from experiments.sweeps.cluster import run_programs
+
     groups = program_groups(cells, joint)
 
     def task(group):
@@ -27,9 +30,9 @@ def train_cells(cells, checkpoint_dir, jobs: int, joint: bool = True):
             return [run_sweep(spec, checkpoint_dir, progress=progress, physics_threads=physics_threads,
                               should_stop=should_stop)]
 
-        return Task(group[0].label, work(group), spec.num_updates, run)
+        return Task(group[0].label, work(group), spec.num_updates, run, ("sweep", (spec,), checkpoint_dir))
 
-    done = run_in_threads([task(group) for group in groups], max(1, min(jobs, len(groups))))
+    done = run_programs([task(group) for group in groups], max(1, min(jobs, len(groups))), scheduler)
     by_key = {r.spec.key(): r for results in done for r in results}
     program_of = {c.spec.key(): program_label(group) for group in groups for c in group}
     return [by_key[c.spec.key()] for c in cells], [program_of[c.spec.key()] for c in cells]

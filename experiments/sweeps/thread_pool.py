@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from typing import Callable, NamedTuple
+from typing import Callable, NamedTuple, Optional
 
 
 class Task(NamedTuple):
@@ -17,6 +17,9 @@ class Task(NamedTuple):
     # run(progress, physics_threads, should_stop) -> result; progress(done, total, steps_per_s);
     # physics_threads() is the program's share of the cores now (poll it between chunks)
     run: Callable
+    # what a cluster worker needs to train the same program in its own process (picklable):
+    # ("joint" or "sweep", specs, checkpoint folder); see experiments/sweeps/cluster.py
+    job: Optional[tuple] = None
 
 
 def run_in_threads(tasks, jobs: int):

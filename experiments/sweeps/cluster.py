@@ -1,0 +1,120 @@
+"""Where training programs run: in this process (threads, experiments/sweeps/thread_pool.py, the
+default) or as tasks on a Dask distributed cluster (`--scheduler ADDRESS` or $DASK_SCHEDULER_ADDRESS).
+
+A cluster task trains one program from its checkpoint (runner.train_in_chunks) and returns its
+SweepResults; the driver writes every output exactly as in-process, so the files are the same
+bytes. A task is idempotent: a worker that dies mid-task loses nothing but its current chunk, and
+the scheduler reruns the task elsewhere, which resumes from the last (atomically written)
+checkpoint. The checkpoint folder must be one every worker sees (a shared filesystem). Every
+thread of a worker process (XLA's pool, the C physics threads) runs on the CPUs that worker was
+given (experiments/sweeps/cluster_worker.py). Every manifest records the engine, its resources
+and each task's worker.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+from typing import Optional
+
+ADDRESS_ENV = "DASK_SCHEDULER_ADDRESS"  # Dask's own name for it (dask.config's scheduler-address)
+CONNECT_TIMEOUT = "30s"
+
+
+def scheduler_address(explicit: Optional[str] = None) -> Optional[str]:
+    """The scheduler to use: `explicit`, else $DASK_SCHEDULER_ADDRESS, else None (in-process)."""
+    return explicit or os.environ.get(ADDRESS_ENV) or None
+
+
+def run_programs(tasks, jobs: int, scheduler: Optional[str] = None) -> list:
+    """Results of thread_pool Tasks in their order: on the cluster at `scheduler` (see
+    scheduler_address) or in this process, `jobs` at a time. Either way the run's record (engine,
+    resources, workers) goes to every manifest this process writes (provenance.ENGINE_RUNS)."""
+    from experiments.common.provenance import ENGINE_RUNS
+
+    address = scheduler_address(scheduler)
+    if address is None:
+        from experiments.sweeps.thread_pool import run_in_threads
+
+        results = run_in_threads(tasks, jobs)
+        ENGINE_RUNS.append({"engine": "in-process", "jobs": jobs, "cpus": len(process_cpus()),
+                            "programs": [t.name for t in tasks]})
+        return results
+    results, record = run_on_cluster(tasks, address)
+    ENGINE_RUNS.append(record)
+    return results
+
+
+def process_cpus() -> list:
+    """The CPUs this process may run on (all of them where affinity is not supported)."""
+    if hasattr(os, "sched_getaffinity"):
+        return sorted(os.sched_getaffinity(0))
+    return list(range(os.cpu_count() or 1))
+
+
+def checked_job(task) -> tuple:
+    """`task.job` validated on the driver, before anything is submitted: a bad config fails here,
+    naming its field (RunSpec.validate, joint.check_joint), and is never retried. The checkpoint
+    folder is made absolute: a worker started elsewhere has another working directory."""
+    from experiments.sweeps.joint import check_joint
+
+    if task.job is None:
+        raise ValueError(f"program {task.name!r} has no job description and cannot run on a cluster")
+    kind, specs, checkpoint_dir = task.job
+    if kind not in ("joint", "sweep"):
+        raise ValueError(f"program {task.name!r}: unknown job kind {kind!r}")
+    specs = tuple(check_joint(specs)) if kind == "joint" else (specs[0].validate(),)
+    return kind, specs, os.path.abspath(checkpoint_dir) if checkpoint_dir else None
+
+
+def task_key(name: str, specs) -> str:
+    """The task's Dask key: the same program gets the same key (two drivers share one task)."""
+    return f"train-{hashlib.sha256('|'.join(s.key() for s in specs).encode()).hexdigest()[:16]}-{name[:60]}"
+
+
+def run_on_cluster(tasks, address: str):
+    """(results in the tasks' order, the run's record) of every task trained on the cluster at
+    `address`. Submitted longest first (the tasks' order); the first failure cancels the rest."""
+    from distributed import Client, as_completed
+    from tqdm import tqdm
+
+    from experiments.sweeps.cluster_worker import PinCpus, train_program
+    from experiments.sweeps.runner import code_fingerprint
+
+    jobs = [checked_job(t) for t in tasks]
+    code = code_fingerprint()
+    t0 = time.time()
+    with Client(address, timeout=CONNECT_TIMEOUT) as client:
+        resources = cluster_resources(client)
+        if not resources["workers"]:
+            raise RuntimeError(f"the Dask cluster at {address} has no workers")
+        client.register_plugin(PinCpus(), name="htron-pin-cpus")  # before any task starts JAX on a worker
+        futures = [client.submit(train_program, *job, code, key=task_key(t.name, job[1]), pure=False, retries=0,
+                                 priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
+        name_of = {f.key: t.name for f, t in zip(futures, tasks)}
+        bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep", file=sys.stderr,
+                   dynamic_ncols=True, desc=f"dask ({resources['workers']} workers)")
+        units = {f.key: t.num_updates * t.episodes_per_update for f, t in zip(futures, tasks)}
+        try:
+            for future in as_completed(futures):
+                future.result()  # re-raises the task's error (a config error names its field)
+                bar.update(units[future.key])
+                bar.set_postfix_str(name_of[future.key][:40])
+            outputs = client.gather(futures)
+        except BaseException:
+            client.cancel(futures)
+            raise
+        finally:
+            bar.close()
+    record = {"engine": "dask", "scheduler": address, **resources, "wall_s": round(time.time() - t0, 2),
+              "tasks": {t.name: where for t, (_, where) in zip(tasks, outputs)}}
+    return [results for results, _ in outputs], record
+
+
+def cluster_resources(client) -> dict:
+    """Workers, threads (task slots) and memory of the cluster, as its scheduler reports them."""
+    workers = client.scheduler_info(n_workers=-1)["workers"]
+    return {"workers": len(workers), "threads": sum(w["nthreads"] for w in workers.values()),
+            "memory_bytes": sum(int(w.get("memory_limit") or 0) for w in workers.values())}

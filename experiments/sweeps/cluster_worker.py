@@ -1,0 +1,81 @@
+"""What a Dask worker runs for experiments/sweeps/cluster.py: the task that trains one program,
+and the plugin that gives each worker process its own CPUs. Module-level, so both pickle."""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import time
+from typing import Optional
+
+from distributed import WorkerPlugin, get_worker
+
+from experiments.sweeps.cluster import process_cpus
+
+
+def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str):
+    """(SweepResults of one program, where it ran): the cluster task. Trains `specs` (a joint
+    program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code, which
+    must be the driver's (`code`, its fingerprint), or the numbers could differ."""
+    from experiments.sweeps.joint import run_joint_sweep
+    from experiments.sweeps.runner import code_fingerprint, run_sweep
+
+    if code_fingerprint() != code:
+        raise RuntimeError(f"worker {socket.gethostname()} runs other code than the driver (fingerprint "
+                           f"{code_fingerprint()} != {code}): start workers from the same checkout")
+    cpus = process_cpus()  # PinCpus confined the process when the worker joined
+    t0 = time.time()
+    if kind == "joint":
+        results = run_joint_sweep(specs, checkpoint_dir, physics_threads=len(cpus))
+    else:
+        results = [run_sweep(specs[0], checkpoint_dir, physics_threads=len(cpus))]
+    return results, {**worker_record(cpus, time.time() - t0), **PINNED}
+
+
+# What claim_cpus did in this worker process: recorded with every task it runs.
+PINNED = {"pinned": False, "jax_started_before_pinning": None, "xla_pool_cpus": None}
+
+
+class PinCpus(WorkerPlugin):
+    """Registered by the driver on every worker, present and future (a restarted one too): runs
+    claim_cpus when the worker joins, before any task runs there."""
+
+    def setup(self, worker):
+        claim_cpus(worker)
+
+
+def claim_cpus(worker) -> list:
+    """Confine this worker process, every thread of it, to the CPUs its worker was given; returns them.
+
+    A worker named by an integer i with n threads (a LocalCluster's, or `dask worker --name i`)
+    takes CPUs [i n, (i + 1) n) of the affinity it started with; any other keeps that affinity
+    (SLURM's cgroup, `taskset`). JAX's backend starts first, so XLA sizes its thread pool by the
+    affinity the worker started with, as the in-process engine does on that machine: XLA's CPU
+    numbers depend on that pool's size (a sweep on 1 CPU differs from one on 2 in the 6th digit,
+    measured), and the cluster must give the in-process bytes. Its threads then share the worker's CPUs."""
+    import jax
+
+    jax_module = sys.modules.get("jax._src.xla_bridge")
+    PINNED["jax_started_before_pinning"] = bool(jax_module and jax_module.backends_are_initialized())
+    jax.devices()  # start the backend: its thread pool is sized now, by the unpinned affinity
+    mine = process_cpus()
+    n = worker.state.nthreads
+    if hasattr(os, "sched_setaffinity") and len(mine) > n and str(worker.name).isdigit():
+        start = (int(worker.name) * n) % len(mine)
+        cpus = (mine + mine)[start:start + n]
+        for tid in os.listdir("/proc/self/task"):  # every thread of the process, not just this one
+            try:
+                os.sched_setaffinity(int(tid), cpus)
+            except OSError:  # a thread that ended meanwhile
+                pass
+        PINNED["pinned"] = True
+    PINNED["xla_pool_cpus"] = len(mine)
+    return process_cpus()
+
+
+def worker_record(cpus, wall_s: float) -> dict:
+    """Where a task ran: its worker, host, pid, CPUs, the process's thread count and its wall time."""
+    threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else None
+    return {"worker": get_worker().address, "host": socket.gethostname(), "pid": os.getpid(), "cpus": list(cpus),
+            "process_threads": threads, "wall_s": round(wall_s, 2)}
