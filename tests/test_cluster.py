@@ -4,7 +4,7 @@ code is refused; each worker process gets its own CPU. Slow: a worker SIGKILLed 
 1-worker cluster (the task resumes from its checkpoint, same bytes), QUICK Fig. 2 and the QUICK
 verdict on a 2-worker cluster. Every cluster binds 127.0.0.1 and is started and closed here.
 
-The wall-time columns of the summaries (train_wall_s, joint_program_train_s) are times, not results:
+A worker refuses a driver with other XLA flags or other code. The wall-time columns of the summaries (train_wall_s, joint_program_train_s) are times, not results:
 they are the one thing compared without them."""
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ ARGV = ["--methods", "htron", "reinforce", "--separate", "--scenarios", "goal", 
         "--updates", "4", "--chunk", "2", "--jobs", "2"]
 
 
-def local_cluster(n_workers):
+def local_cluster(n_workers, **kwargs):
     return distributed.LocalCluster(host="127.0.0.1", processes=True, n_workers=n_workers, threads_per_worker=1,
-                                    dashboard_address=None, death_timeout="60s")
+                                    dashboard_address=None, death_timeout="60s", **kwargs)
 
 
 def without_wall_times(path):
@@ -63,10 +63,20 @@ def in_process(tmp_path_factory):
     return sweep.main([*ARGV, "--out", str(folder / "out"), "--checkpoints", str(folder / "ckpt")])
 
 
-def test_a_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, in_process):
+def test_a_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, in_process, monkeypatch):
+    from experiments.sweeps import process, runner
+
+    argv = [*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt")]
     with local_cluster(2) as cluster:
-        out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt"),
-                          "--scheduler", cluster.scheduler_address])
+        out = sweep.main([*argv, "--scheduler", cluster.scheduler_address])
+        # a worker refuses a driver with other XLA flags or other code (it would compute other numbers)
+        monkeypatch.setattr(process, "xla_flags", lambda: ["--xla_cpu_enable_fast_math=true"])
+        with pytest.raises(RuntimeError, match="start the workers with the driver's XLA_FLAGS"):
+            sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cluster.scheduler_address])
+        monkeypatch.undo()
+        monkeypatch.setattr(runner, "code_fingerprint", lambda: "0" * 12)
+        with pytest.raises(RuntimeError, match="runs other code than the driver"):
+            sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cluster.scheduler_address])
     same_files(in_process, out)
     record = json.load(open(f"{out}/manifest.json"))["engine"][-1]  # this process's last run
     assert record["engine"] == "dask" and record["workers"] == 2 and record["threads"] == 2
@@ -144,9 +154,12 @@ def run_module(args, cwd, scheduler=None):
     (("experiments.verdict", "--quick"), "results/quick/verdict", ("per_seed.csv", "differences.csv"), ()),
 ], ids=["fig2", "verdict"])
 def test_quick_targets_on_two_workers_write_the_in_process_bytes(tmp_path, target, folder, csvs, summaries):
+    from experiments.common.cli import QUICK_XLA_FLAGS
+
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     run_module(target, tmp_path / "a")
-    with local_cluster(2) as cluster:
+    quick_flags = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAGS}".strip()  # the --quick driver's
+    with local_cluster(2, env={"XLA_FLAGS": quick_flags}) as cluster:
         run_module(target, tmp_path / "b", cluster.scheduler_address)
     same_files(tmp_path / "a" / folder, tmp_path / "b" / folder, csvs, summaries)
     assert json.load(open(tmp_path / "b" / folder / "manifest.json"))["engine"][0]["engine"] == "dask"

@@ -164,7 +164,7 @@ def test_fig3_first_trains_fig2s_whole_program_so_fig2_trains_nothing(tmp_path, 
 
 def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(monkeypatch):
     """The longest program first, so two at once stay busy to the end; ties keep the given order."""
-    from experiments.sweeps import joint, thread_pool
+    from experiments.sweeps import programs as scheduling, thread_pool
 
     started = []
 
@@ -176,6 +176,6 @@ def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(m
     programs = {"short": specs(num_updates=3, methods=("htron",)),
                 "tie": specs(num_updates=3, methods=("reinforce",)),
                 "long": specs(num_updates=30, methods=("htron", "ppo"))}
-    results = joint.run_joint_programs(programs, None, 2)
+    results = scheduling.run_joint_programs(programs, None, 2)
     assert started == ["long", "short", "tie"]
     assert results == {"short": "short", "tie": "tie", "long": "long"}

@@ -63,7 +63,7 @@ def main(argv=None):
     from experiments.common.cli import output_folder
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
     from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.joint import run_joint_programs
+    from experiments.sweeps.programs import run_joint_programs
 
     t0 = time.time()
     size = c.QUICK if args.quick else c.FULL

@@ -16,7 +16,7 @@ def positive_int(text):
 
 def experiment_parser(prog: str, description: str, target: str, quick_help: str) -> argparse.ArgumentParser:
     """A parser with --quick, --jobs (default 2, the longest program first: see
-    experiments.sweeps.joint.run_joint_programs; no number depends on it) and --out (default results/<target>, or results/quick/<target> with --quick)."""
+    experiments.sweeps.programs.run_joint_programs; no number depends on it) and --out (default results/<target>, or results/quick/<target> with --quick)."""
     p = argparse.ArgumentParser(prog=prog, description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help=quick_help)
     p.add_argument("--jobs", type=positive_int, default=2,

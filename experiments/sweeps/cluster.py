@@ -36,6 +36,7 @@ def run_programs(tasks, jobs: int, scheduler: Optional[str] = None) -> list:
 
     address = scheduler_address(scheduler)
     if address is None:
+        from experiments.sweeps.process import process_cpus
         from experiments.sweeps.thread_pool import run_in_threads
 
         results = run_in_threads(tasks, jobs)
@@ -47,25 +48,16 @@ def run_programs(tasks, jobs: int, scheduler: Optional[str] = None) -> list:
     return results
 
 
-def process_cpus() -> list:
-    """The CPUs this process may run on (all of them where affinity is not supported)."""
-    if hasattr(os, "sched_getaffinity"):
-        return sorted(os.sched_getaffinity(0))
-    return list(range(os.cpu_count() or 1))
-
-
 def checked_job(task) -> tuple:
     """`task.job` validated on the driver, before anything is submitted: a bad config fails here,
-    naming its field (RunSpec.validate, joint.check_joint), and is never retried. The checkpoint
-    folder is made absolute: a worker started elsewhere has another working directory."""
-    from experiments.sweeps.joint import check_joint
-
+    naming its field (RunSpec.validate; joint_task ran joint.check_joint), and is never retried.
+    The checkpoint folder is made absolute: a worker started elsewhere has another working directory."""
     if task.job is None:
         raise ValueError(f"program {task.name!r} has no job description and cannot run on a cluster")
     kind, specs, checkpoint_dir = task.job
     if kind not in ("joint", "sweep"):
         raise ValueError(f"program {task.name!r}: unknown job kind {kind!r}")
-    specs = tuple(check_joint(specs)) if kind == "joint" else (specs[0].validate(),)
+    specs = tuple(spec.validate() for spec in specs)
     return kind, specs, os.path.abspath(checkpoint_dir) if checkpoint_dir else None
 
 
@@ -81,6 +73,7 @@ def run_on_cluster(tasks, address: str):
     from tqdm import tqdm
 
     from experiments.sweeps.cluster_worker import PinCpus, train_program
+    from experiments.sweeps.process import xla_flags
     from experiments.sweeps.runner import code_fingerprint
 
     jobs = [checked_job(t) for t in tasks]
@@ -91,23 +84,24 @@ def run_on_cluster(tasks, address: str):
         if not resources["workers"]:
             raise RuntimeError(f"the Dask cluster at {address} has no workers")
         client.register_plugin(PinCpus(), name="htron-pin-cpus")  # before any task starts JAX on a worker
-        futures = [client.submit(train_program, *job, code, key=task_key(t.name, job[1]), pure=False, retries=0,
+        futures = [client.submit(train_program, *job, code, xla_flags(), key=task_key(t.name, job[1]), pure=False, retries=0,
                                  priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
         name_of = {f.key: t.name for f, t in zip(futures, tasks)}
         bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep", file=sys.stderr,
                    dynamic_ncols=True, desc=f"dask ({resources['workers']} workers)")
         units = {f.key: t.num_updates * t.episodes_per_update for f, t in zip(futures, tasks)}
+        done = {}
         try:
             for future in as_completed(futures):
-                future.result()  # re-raises the task's error (a config error names its field)
+                done[future.key] = future.result()  # re-raises the task's error (a config error names its field)
                 bar.update(units[future.key])
                 bar.set_postfix_str(name_of[future.key][:40])
-            outputs = client.gather(futures)
         except BaseException:
             client.cancel(futures)
             raise
         finally:
             bar.close()
+    outputs = [done[f.key] for f in futures]
     record = {"engine": "dask", "scheduler": address, **resources, "wall_s": round(time.time() - t0, 2),
               "tasks": {t.name: where for t, (_, where) in zip(tasks, outputs)}}
     return [results for results, _ in outputs], record

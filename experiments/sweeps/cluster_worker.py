@@ -11,19 +11,23 @@ from typing import Optional
 
 from distributed import WorkerPlugin, get_worker
 
-from experiments.sweeps.cluster import process_cpus
+from experiments.sweeps.process import process_cpus, xla_flags
 
 
-def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str):
+def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list):
     """(SweepResults of one program, where it ran): the cluster task. Trains `specs` (a joint
-    program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code, which
-    must be the driver's (`code`, its fingerprint), or the numbers could differ."""
+    program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code and the
+    XLA flags, which must be the driver's (`code`, its fingerprint; `driver_xla_flags`), or the
+    numbers could differ."""
     from experiments.sweeps.joint import run_joint_sweep
     from experiments.sweeps.runner import code_fingerprint, run_sweep
 
     if code_fingerprint() != code:
         raise RuntimeError(f"worker {socket.gethostname()} runs other code than the driver (fingerprint "
                            f"{code_fingerprint()} != {code}): start workers from the same checkout")
+    if xla_flags() != driver_xla_flags:
+        raise RuntimeError(f"worker {socket.gethostname()} has XLA_FLAGS {xla_flags()}, the driver "
+                           f"{driver_xla_flags}: start the workers with the driver's XLA_FLAGS")
     cpus = process_cpus()  # PinCpus confined the process when the worker joined
     t0 = time.time()
     if kind == "joint":

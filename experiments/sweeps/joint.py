@@ -78,24 +78,8 @@ def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str
         return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
                                should_stop=should_stop)
 
+    specs = check_joint(specs)  # on the driver: a cluster task never gets a bad config
     return Task(name, episodes_per_update, specs[0].num_updates, run, ("joint", tuple(specs), checkpoint_dir))
-
-
-def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int) -> dict:
-    """{name: [SweepResult, ...]} of {name: specs}: each group trained (or resumed) as one joint
-    program, `jobs` at a time under one tqdm bar counting training episodes, the most training
-    episodes first (ties in the given order), so that two run side by side to the end."""
-    from experiments.sweeps.cluster import run_programs
-    from htron_jax.train import make_config
-
-    def episodes_per_update(specs):
-        return sum(len(s.runs()) * make_config(s.method, **dict(s.algo_overrides)).episodes_per_update for s in specs)
-
-    tasks = [joint_task(name, specs, checkpoint_dir, episodes_per_update(specs)) for name, specs in programs.items()]
-    order = sorted(range(len(tasks)), key=lambda i: -tasks[i].num_updates * tasks[i].episodes_per_update)
-    done = run_programs([tasks[i] for i in order], jobs)
-    names = list(programs)
-    return {names[i]: result for i, result in zip(order, done)}
 
 
 def joint_program(specs: Sequence[RunSpec]):

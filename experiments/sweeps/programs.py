@@ -1,9 +1,12 @@
 """How sweep cells become training programs: cells that differ only in method and static
 algorithm fields share one joint program (experiments/sweeps/joint.py); the programs run `jobs`
-at a time in threads (experiments/sweeps/thread_pool.py). Used by the sweep CLI for one command
-and by experiments/sweeps/many.py for several."""
+at a time in threads (experiments/sweeps/thread_pool.py) or as tasks on a Dask cluster
+(experiments/sweeps/cluster.py). Used by the sweep CLI for one command, by
+experiments/sweeps/many.py for several, and (run_joint_programs) by the verdict and the ablation."""
 
 from __future__ import annotations
+
+from typing import Optional
 
 from experiments.sweeps.joint import SHARED_FIELDS, joint_task
 from experiments.sweeps.runner import run_sweep
@@ -57,3 +60,20 @@ def program_groups(cells, joint: bool = True) -> list:
 def program_label(group):
     """A cell's label, or for a joint program its cells' labels joined."""
     return group[0].label if len(group) == 1 else "joint(" + " + ".join(c.label for c in group) + ")"
+
+
+def run_joint_programs(programs: dict, checkpoint_dir: Optional[str], jobs: int) -> dict:
+    """{name: [SweepResult, ...]} of {name: specs}: each group trained (or resumed) as one joint
+    program, `jobs` at a time under one tqdm bar counting training episodes, the most training
+    episodes first (ties in the given order), so that two run side by side to the end."""
+    from experiments.sweeps.cluster import run_programs
+    from htron_jax.train import make_config
+
+    def episodes_per_update(specs):
+        return sum(len(s.runs()) * make_config(s.method, **dict(s.algo_overrides)).episodes_per_update for s in specs)
+
+    tasks = [joint_task(name, specs, checkpoint_dir, episodes_per_update(specs)) for name, specs in programs.items()]
+    order = sorted(range(len(tasks)), key=lambda i: -tasks[i].num_updates * tasks[i].episodes_per_update)
+    done = run_programs([tasks[i] for i in order], jobs)
+    names = list(programs)
+    return {names[i]: result for i, result in zip(order, done)}

@@ -76,7 +76,7 @@ def main(argv=None):
         return readout_only(folder)
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
     from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.joint import run_joint_programs
+    from experiments.sweeps.programs import run_joint_programs
     from experiments.verdict import cells as c
     from experiments.verdict import readout
 
