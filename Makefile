@@ -8,9 +8,17 @@ export PYTHONHASHSEED := 0
 # every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar reproduce-fig1 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
+
+# SCHEDULER=tcp://host:8786 runs every training program of these targets as a task on that Dask
+# cluster (docs/cluster.md); without it they train in this process.
+CLUSTER_TARGETS := sweep study reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget \
+                   reproduce-ablation reproduce-verdict reproduce-mechanism reproduce-control
+ifneq ($(SCHEDULER),)
+$(CLUSTER_TARGETS): export DASK_SCHEDULER_ADDRESS = $(SCHEDULER)
+endif
 
 venv: $(STAMP)
 $(STAMP): pyproject.toml
@@ -77,9 +85,13 @@ bench-lidar: $(STAMP)
 
 # MJX on an accelerator: env steps/s at 1k-16k parallel envs and the Fig. 2 programs (results/bench/gpu.json);
 # without one (jax.default_backend() == "cpu") it says so, writes nothing and exits 0.
-.PHONY: bench-gpu
 bench-gpu: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.gpu $(ARGS)
+
+# The Dask cluster engine vs the in-process one: 4 equal programs on 1 worker x 1 CPU, 2 workers
+# x 1 CPU and in-process (results/bench/cluster.json; docs/cluster.md).
+bench-cluster: $(STAMP)
+	timeout 1500 $(VPY) -m experiments.bench.cluster $(ARGS)
 
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce
