@@ -61,7 +61,10 @@ def test_a_rerun_that_differs_says_where_and_by_how_much(repo):
 
 
 def test_csv_shape_and_text_changes_are_named():
-    assert reproduced.csv_difference(b"a,b\n1,2\n", b"a,c\n1,2\n").startswith("differs: the columns changed")
+    assert reproduced.csv_difference(b"a,b\n1,2\n", b"a,c\n1,2\n") == (
+        "differs: the columns changed; added ['c']; removed ['b']; every shared column identical")
+    assert reproduced.csv_difference(b"a,b\n1,2\n", b"a,x,b\n1.5,0,2\n") == (
+        "differs: the columns changed; added ['x']; largest absolute difference 0.5 at row 1, column 'a' (1 committed, 1.5 now)")
     assert reproduced.csv_difference(b"a,b\n1,2\n", b"a,b\n1,2\n3,4\n") == "differs: 1 rows committed, 2 now"
     assert reproduced.csv_difference(b"m,x\nppo,1\n", b"m,x\ntrpo,1\n") == (
         "differs: first text difference at row 1, column 'm' ('ppo' committed, 'trpo' now)")

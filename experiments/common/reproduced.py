@@ -42,33 +42,43 @@ def _number(text):
 
 def csv_difference(old: bytes, new: bytes) -> str:
     """Where two CSVs differ: the largest absolute difference of a numeric cell and where it is;
-    a changed header, row count or text cell is named as such."""
+    added or removed columns, a changed row count or a text cell are named as such. Columns are
+    matched by name, so a table that gained columns still says whether its old numbers moved."""
     a = list(csv.reader(io.StringIO(old.decode())))
     b = list(csv.reader(io.StringIO(new.decode())))
-    if not a or not b or a[0] != b[0]:
-        return f"differs: the columns changed ({a[0] if a else []} committed, {b[0] if b else []} now)"
+    if not a or not b:
+        return f"differs: {'no header committed' if not a else 'no header now'}"
+    parts = []
+    if a[0] != b[0]:
+        added = [c for c in b[0] if c not in a[0]]
+        removed = [c for c in a[0] if c not in b[0]]
+        parts.append("the columns changed" + (f"; added {added}" if added else "") + (f"; removed {removed}" if removed else "")
+                     + ("" if added or removed else "; same names, another order"))
     if len(a) != len(b):
-        return f"differs: {len(a) - 1} rows committed, {len(b) - 1} now"
-    header, worst, text = a[0], None, None
+        return "differs: " + "; ".join(parts + [f"{len(a) - 1} rows committed, {len(b) - 1} now"])
+    shared = [(name, a[0].index(name), b[0].index(name)) for name in a[0] if name in b[0]]
+    worst, text = None, None
     for row, (ra, rb) in enumerate(zip(a[1:], b[1:]), 1):
-        for col, (x, y) in enumerate(zip(ra, rb)):
+        if len(ra) != len(a[0]) or len(rb) != len(b[0]):
+            text = text or (row, "(row length)", str(len(ra)), str(len(rb)))
+            continue
+        for name, i, j in shared:
+            x, y = ra[i], rb[j]
             if x == y:
                 continue
             nx, ny = _number(x), _number(y)
-            name = header[col] if col < len(header) else str(col)
             if nx is None or ny is None:
                 text = text or (row, name, x, y)
             elif worst is None or abs(nx - ny) > worst[0]:
                 worst = (abs(nx - ny), row, name, x, y)
-        if len(ra) != len(rb):
-            text = text or (row, "(row length)", str(len(ra)), str(len(rb)))
-    parts = []
     if worst is not None:
         d, row, name, x, y = worst
         parts.append(f"largest absolute difference {d:.6g} at row {row}, column {name!r} ({x} committed, {y} now)")
     if text is not None:
         row, name, x, y = text
         parts.append(f"first text difference at row {row}, column {name!r} ({x!r} committed, {y!r} now)")
+    if a[0] != b[0] and worst is None and text is None:
+        parts.append("every shared column identical")
     return "differs: " + "; ".join(parts) if parts else "differs (same values, other bytes)"
 
 
