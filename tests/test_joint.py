@@ -129,7 +129,7 @@ def tiny_figures(tmp_path, monkeypatch):
     """train_all on 2-update, 1-seed specs of HTRON and Reinforce on goal, checkpoints in tmp_path."""
     from experiments.paper import train_all as ta
 
-    def tiny(method, scenario, sigma, quick, preset="literal", budget_factor=1):
+    def tiny(method, scenario, sigma, quick, preset="literal", budget_factor=1, backend="c"):
         return RunSpec(method, scenario, seeds=(0,), sigmas=(sigma,), num_updates=2, chunk_updates=2,
                        env_overrides=TINY)
 

@@ -32,13 +32,17 @@ def table1(path):
     """Table 1 (navigation metrics of the final policies and the planners)."""
     return Table(path, columns=(
         ("scenario", "{scenario}"), ("method", "{method!l}"),
-        ("success % [95 % CI]", "{success_rate_pct:.1f} [{success_rate_ci95_low_pct:.1f}, {success_rate_ci95_high_pct:.1f}]"),
+        ("success % [Wilson] [seed bootstrap]", "{success_rate_pct:.1f} [{success_rate_ci95_low_pct:.1f}, {success_rate_ci95_high_pct:.1f}] "
+                                                "[{success_rate_cluster95_low_pct:.1f}, {success_rate_cluster95_high_pct:.1f}]"),
         ("steps to goal (seeds)", "{avg_trajectory_length_steps:.0f} ± {avg_trajectory_length_steps_ci95:.0f} ({avg_trajectory_length_steps_seeds})"),
         ("elevation cost m", "{elevation_cost_m:.3f} ± {elevation_cost_m_ci95:.3f}"),
         ("elevation cost per m", "{elevation_cost_per_m:.4f} ± {elevation_cost_per_m_ci95:.4f}"),
         ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")),
-        note="102 evaluation episodes per row, the same episodes for every row. Rates with 95 % Wilson "
-             "intervals; steps and costs: mean over seeds ± 95 % t half-width.")
+        note="102 evaluation episodes per row (6 seeds x 17), the same episodes for every row. Success: 95 % Wilson "
+             "interval of the pooled episodes, then a 95 % bootstrap over whole seeds (10,000 resamples), which allows for "
+             "episodes of one policy being alike; read the second for a learned policy (zero width where every seed "
+             "scores the same). Other rates: Wilson; steps and costs: mean over seeds ± 95 % t half-width; per-seed "
+             "counts in the folder's per_seed.csv.")
 
 
 def end_states(path):
