@@ -19,18 +19,15 @@ import os
 import sys
 import time
 
-from experiments.common.cli import experiment_parser
+from experiments.common.cli import experiment_cli
 
 TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
 
 
-def parse_args(argv=None):
-    p = experiment_parser("python -m experiments.ablation", __doc__, "ablation",
-                          "2 seeds, 100 episodes read at 10/30/100: a smoke test")
-    p.add_argument("--readout-only", action="store_true",
-                   help="train nothing: recompute summary.csv and summary.md from the folder's per_seed.csv")
-    return p.parse_args(argv)
+parse_args = experiment_cli("python -m experiments.ablation", __doc__, "ablation",
+                            "2 seeds, 100 episodes read at 10/30/100: a smoke test",
+                            "train nothing: recompute summary.csv and summary.md from the folder's per_seed.csv")
 
 
 def readout_only(folder):

@@ -29,11 +29,15 @@ def experiment_parser(prog: str, description: str, target: str, quick_help: str)
     return p
 
 
-def experiment_cli(prog: str, description: str, target: str, quick_help: str):
-    """The `parse_args(argv=None)` of a training experiment's CLI (experiment_parser's flags)."""
+def experiment_cli(prog: str, description: str, target: str, quick_help: str, readout_help: str = ""):
+    """The `parse_args(argv=None)` of a training experiment's CLI (experiment_parser's flags, and
+    --readout-only with `readout_help` for an experiment whose tables can be re-read from its files)."""
 
     def parse_args(argv=None):
-        return experiment_parser(prog, description, target, quick_help).parse_args(argv)
+        p = experiment_parser(prog, description, target, quick_help)
+        if readout_help:
+            p.add_argument("--readout-only", action="store_true", help=readout_help)
+        return p.parse_args(argv)
 
     return parse_args
 

@@ -20,17 +20,14 @@ import os
 import sys
 import time
 
-from experiments.common.cli import experiment_parser
+from experiments.common.cli import experiment_cli
 
 OUTPUTS = ["differences.csv", "differences.md", "verdict.png"]
 
 
-def parse_args(argv=None):
-    p = experiment_parser("python -m experiments.verdict", __doc__, "verdict",
-                          "2 seeds, 4-episode cells (budget 40): a smoke test")
-    p.add_argument("--readout-only", action="store_true",
-                   help="train nothing: recompute the tables from the folder's per_seed.csv")
-    return p.parse_args(argv)
+parse_args = experiment_cli("python -m experiments.verdict", __doc__, "verdict",
+                            "2 seeds, 4-episode cells (budget 40): a smoke test",
+                            "train nothing: recompute the tables from the folder's per_seed.csv")
 
 
 def write_tables(folder, rows, check):
