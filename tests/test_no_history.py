@@ -80,9 +80,10 @@ def test_no_history_in_tracked_files():
 def test_a_planted_mention_is_found():
     head = subprocess.run(["git", "rev-parse", "--short=9", "HEAD"], cwd=REPO_ROOT, check=True,
                           capture_output=True, text=True).stdout.strip()
-    planted = {"envs/x.py": '"""Drives as the robot of issue 16."""\nX = 1  # see #12\n',
+    n = 16  # built, not written, so this file names no issue itself
+    planted = {"envs/x.py": f'"""Drives as the robot of issue {n}."""\nX = 1  # see #12\n',
                "docs/y.md": f"Made at {head}; colour 1f77b4.\nThis session re-ran it.\n",
                "results/z/manifest.json": f'{{"git_commit": "{head}"}}\n'}
     assert history_mentions(planted) == [
         f"docs/y.md:1: commit {head}", "docs/y.md:2: history phrase 'This session'",
-        "envs/x.py:1: 'issue 16'", "envs/x.py:1: history phrase 'the robot of issue'"]
+        f"envs/x.py:1: 'issue {n}'", "envs/x.py:1: history phrase 'the robot of issue'"]
