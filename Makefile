@@ -8,7 +8,7 @@ export PYTHONHASHSEED := 0
 # every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu reproduce-fig1 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
 
@@ -82,6 +82,11 @@ bench-joint: $(STAMP)
 # ARGS="--baseline-rev main" times envs/lidar.py at another revision beside it.
 bench-lidar: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
+
+# The portable compile (no FMA) against XLA's native one: the Fig. 2 joint programs side by side
+# (results/bench/compile.json; experiments/portable_compile.py).
+bench-compile: $(STAMP)
+	timeout 1800 $(VPY) -m experiments.bench.compile $(ARGS)
 
 # MJX on an accelerator: env steps/s at 1k-16k parallel envs and the Fig. 2 programs (results/bench/gpu.json);
 # without one (jax.default_backend() == "cpu") it says so, writes nothing and exits 0.

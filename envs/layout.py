@@ -111,7 +111,9 @@ def resting_pose(heights, half_x: float, half_y: float, start, yaw, clearance: f
     roll = jnp.arctan2((h[0] + h[1]) - (h[2] + h[3]), 2 * robot.TRACK)
     quat = quat_from_roll_pitch_yaw(roll, pitch, yaw)
     rot = quat_to_mat(quat)
-    centre_z = (rot @ wheels.T)[2]  # wheel centres relative to the chassis origin
+    # Wheel centres' heights relative to the chassis origin, as products and sums rather than a
+    # matmul: XLA's batched dot rounds a row differently by its place in the batch.
+    centre_z = rot[2, 0] * wheels[:, 0] + rot[2, 1] * wheels[:, 1] + rot[2, 2] * wheels[:, 2]
     # A wheel on a plane tilted by t touches it r / cos(t) below its centre, vertically.
     z = jnp.max(h - centre_z) + robot.WHEEL_RADIUS / jnp.clip(rot[2, 2], 0.5, 1.0) + clearance
     return jnp.concatenate([jnp.stack([start[0], start[1], z]), quat])

@@ -8,8 +8,9 @@ from envs.config import NavConfig
 
 
 def gaussian_bump(x, sigma):
-    """Peak-normalised bump: 1 at x = 0, ~0 beyond 3 sigma."""
-    return jnp.exp(-0.5 * (x / sigma) ** 2)
+    """Peak-normalised bump: 1 at x = 0, ~0 beyond 3 sigma. Written x^2 / sigma^2, not (x / sigma)^2:
+    XLA rewrites the latter for a batch of one as x^2 (1 / sigma)^2, which rounds differently."""
+    return jnp.exp(-0.5 * (x * x) / (sigma * sigma))
 
 
 def reward_terms(cfg: NavConfig, d_goal, d0, alpha, min_obstacle, roll, pitch):

@@ -65,10 +65,9 @@ def test_joint_with_a_sigma_grid_is_bit_identical():
         assert a.metrics["return"].shape == (2, 2, 2, 1)
 
 
-def test_obstacles_lockstep_differs_only_in_the_lidar_by_float_rounding():
-    """The one known difference: on XLA CPU the lidar's scan (envs/lidar.py) rounds differently
-    at another batch size, so at a bigger batch a few beams differ in the last bits (not located:
-    its horizontal norm is already written elementwise). Everything else of the step is the same."""
+def test_obstacles_lockstep_equals_each_method_alone():
+    """Six methods' envs stepped together give each the observation (lidar scan included) it gets
+    stepped alone. At the suite's flags; tests/test_split_invariance.py checks it as experiments compile."""
     import envs
     from htron_jax.rollout import from_action_fn, reset_episodes, run_episodes, run_episodes_together
 
@@ -82,8 +81,7 @@ def test_obstacles_lockstep_differs_only_in_the_lidar_by_float_rounding():
         return alone.obs[1], together.obs[1]  # after one step, from the same state
 
     a, b = map(np.asarray, jax.jit(jax.vmap(rollouts))(jax.random.split(jax.random.PRNGKey(0), 6)))
-    assert np.array_equal(a[..., :4], b[..., :4])  # goal features: identical
-    np.testing.assert_allclose(a[..., 4:], b[..., 4:], rtol=1e-5, atol=0)  # lidar ranges: a few ulps
+    assert np.array_equal(a, b)
 
 
 def test_resume_after_a_stop_is_identical(tmp_path, separate):

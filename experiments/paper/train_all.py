@@ -10,17 +10,39 @@ from __future__ import annotations
 from experiments.common.backend import DEFAULT_BACKEND
 from experiments.paper.settings import FIGURES, METHODS, checkpoint_dir, run_spec, settings, sigma_for
 
-# Relative cost of a scenario (measured on 2 cores): the lidar makes obstacles the slowest.
-# Longest first; the order never changes a result.
+# Relative cost of a scenario's program (measured on 2 cores): the lidar makes obstacles the
+# slowest. Longest first; neither the order nor the split changes a result.
 _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
 
 
 def default_jobs():
     """Programs run at once: 2. Two joint programs at once ran 1.12x faster than one after the
     other (results/bench/joint.json, `joint_programs_2_at_a_time`, robot v2; its manifest names
-    the commit of the benchmark that measured it), and their compiles (one XLA thread each) overlap. Each program keeps its own batch, so no number
-    depends on it (a different grouping would: the obstacle lidar's rounding depends on the batch)."""
+    the commit of the benchmark that measured it), and their compiles (one XLA thread each) overlap.
+    No number depends on it, nor on how the methods are grouped into programs
+    (tests/test_split_invariance.py)."""
     return 2
+
+
+def parts_of(scenario) -> int:
+    """Programs a scenario's methods are split into, so that no program is longer than the
+    cheapest scenario's and the programs pack onto the CPUs: the obstacle scene in two."""
+    return max(1, round(_SCENARIO_COST.get(scenario, 1.0) / min(_SCENARIO_COST.values())))
+
+
+def split_by_method(groups: dict) -> dict:
+    """{(scenario, sigmas, part): specs}: each group's methods cut into parts_of(scenario)
+    contiguous pieces (the first pieces one longer when they do not divide evenly)."""
+    out = {}
+    for (scenario, sigmas), specs in groups.items():
+        n = min(parts_of(scenario), len(specs))
+        size, extra = divmod(len(specs), n)
+        start = 0
+        for part in range(n):
+            stop = start + size + (part < extra)
+            out[(scenario, sigmas, f"{part + 1}of{n}")] = specs[start:stop]
+            start = stop
+    return out
 
 
 def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAULT_BACKEND):
@@ -58,11 +80,15 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
         if cover and wanted[key] <= {s.key() for s in cover}:
             groups[key] = cover
 
-    def task(key):
-        name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}"
-        return joint_task(name, groups[key], checkpoint_dir(), n_seeds * len(groups[key]))
+    pieces = split_by_method({key: groups[key] for key in order})
+    cost = {key: _SCENARIO_COST.get(key[0], 1.0) * len(specs) / len(groups[key[:2]]) for key, specs in pieces.items()}
+    programs = {key: pieces[key] for key in sorted(pieces, key=lambda k: -cost[k])}  # stable: longest first
 
-    results = run_programs([task(k) for k in order], jobs or default_jobs())
-    out = {(r.spec.method, key[0]): r for key, group in zip(order, results) for r in group
-           if r.spec.key() in wanted[key]}
+    def task(key):
+        name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}" + (f" ({key[2]})" if key[2] != "1of1" else "")
+        return joint_task(name, programs[key], checkpoint_dir(), n_seeds * len(programs[key]))
+
+    results = run_programs([task(k) for k in programs], jobs or default_jobs())
+    out = {(r.spec.method, key[0]): r for key, group in zip(programs, results) for r in group
+           if r.spec.key() in wanted[key[:2]]}
     return {(m, sc): out[(m, sc)] for sc in scenarios for m in methods}

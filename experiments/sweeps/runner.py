@@ -28,6 +28,7 @@ from flax import serialization
 import envs
 from experiments.common.provenance import atomic_write_bytes
 from experiments.sweeps.fingerprint import tree_fingerprint
+from experiments.sweeps.process import xla_flags
 from htron_jax.train import make_config, make_trainer
 
 
@@ -84,7 +85,8 @@ class RunSpec:
     def key(self) -> str:
         """Names the checkpoint: any change to the spec, or to the code that trains (envs/,
         htron_jax/ less the planners), starts a fresh run instead of resuming a stale one."""
-        blob = json.dumps({**self.as_dict(), "code": code_fingerprint()}, sort_keys=True, default=str).encode()
+        blob = json.dumps({**self.as_dict(), "code": code_fingerprint(), "xla_flags": xla_flags()},
+                          sort_keys=True, default=str).encode()
         return f"{self.method}-{self.scenario}-{hashlib.sha256(blob).hexdigest()[:12]}"
 
 
@@ -151,10 +153,18 @@ def set_physics_threads(env, physics_threads):
         env.physics.set_threads(n)
 
 
+# The smallest batch a program vmaps. At batch 1 XLA's algebraic simplifier rewrites size-1
+# arrays as scalars and reassociates products of constants ((x c)^2 -> x^2 c^2), so a run alone
+# would round differently from the same run beside others; a lone run is computed twice instead.
+MIN_BATCH = 2
+
+
 def batch_inputs(spec: RunSpec):
-    """(rngs, sigmas, {float field: values}, sharding) of the flat run batch, placed on the devices."""
+    """(rngs, sigmas, {float field: values}, sharding) of the flat run batch, placed on the devices;
+    a lone run repeated to MIN_BATCH rows (by_runs drops the copies)."""
     names = [name for name, _ in spec.float_grid]
     runs = spec.runs()
+    runs = runs + [runs[-1]] * (MIN_BATCH - len(runs))
     rngs = jnp.stack([jax.random.PRNGKey(r[0]) for r in runs])
     sigmas = jnp.asarray([r[1] for r in runs], jnp.float32)
     floats = {name: jnp.asarray([r[2 + i] for r in runs], jnp.float32) for i, name in enumerate(names)}
@@ -170,8 +180,9 @@ def trainer_factory(env, config, trainer):
 
 
 def by_runs(spec: RunSpec, tree):
-    """numpy leaves [n, ...] of the flat run batch -> [*spec.batch_shape, ...]."""
-    return jax.tree.map(lambda x: np.asarray(x).reshape(spec.batch_shape + x.shape[1:]), tree)
+    """numpy leaves [n, ...] of the flat run batch -> [*spec.batch_shape, ...] (MIN_BATCH's copies dropped)."""
+    n = len(spec.runs())
+    return jax.tree.map(lambda x: np.asarray(x)[:n].reshape(spec.batch_shape + x.shape[1:]), tree)
 
 
 def _batch_sharding(n: int):
