@@ -17,6 +17,8 @@ import re
 import string
 from typing import Optional, Tuple, Union
 
+from experiments.portable_compile import PORTABLE_XLA_FLAG
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DOC_FILES = ("README.md", "docs/*.md")
 BLOCK_RE = re.compile(r"(<!-- BEGIN GENERATED: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(<!-- END GENERATED: (?P=name) -->)",
@@ -111,6 +113,7 @@ def table_rows(table: Table) -> list:
         for row in rows:  # did the run load or resume training checkpoints? (unknown where not recorded)
             resumed = row.get("resumed_updates")
             row["_resumed"] = None if resumed is None else any(v > 0 for v in resumed.values())
+            row["_compile"] = "portable" if PORTABLE_XLA_FLAG in str(row.get("xla_flags", "")).split() else "native"
     else:
         data = _load(table.source)
         if table.rows:
