@@ -84,7 +84,7 @@ bench-lidar: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
 
 # The portable compile (no FMA) against XLA's native one: the Fig. 2 joint programs side by side
-# (results/bench/compile.json; experiments/portable_compile.py).
+# (results/bench/compile.json; experiments/common/portable_compile.py).
 bench-compile: $(STAMP)
 	timeout 1800 $(VPY) -m experiments.bench.compile $(ARGS)
 

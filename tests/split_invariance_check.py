@@ -1,5 +1,5 @@
 """Run by tests/test_split_invariance.py in a fresh process, so that XLA compiles as experiments
-do (default optimisation, experiments.portable_compile's flag), not with the test suite's flags.
+do (default optimisation, experiments.common.portable_compile's flag), not with the test suite's flags.
 Prints one line per comparison, "<name>: same" or "<name>: DIFFERS ...", then "done"."""
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ import csv
 import dataclasses
 import hashlib
 import json
+import os
 
 import numpy as np
 import pytest
@@ -119,14 +120,20 @@ def test_cells_differing_only_in_method_and_static_algo_values_share_one_program
     assert sorted(len(g) for g in programs.program_groups(cells)) == [1, 1]
 
 
-def test_a_spec_without_float_grid_keeps_its_checkpoint_key():
-    """A spec without float_grid keeps the key (and checkpoint) of the formula without it."""
+def test_a_spec_without_float_grid_keeps_its_checkpoint_key(monkeypatch):
+    """A spec without float_grid keeps the key (and checkpoint) of the formula without it; the
+    key names the XLA flags, which change the numbers, so a run never resumes under others."""
+    from experiments.sweeps.process import xla_flags
+
     spec = RunSpec("htron", "goal", seeds=(0, 1), num_updates=30)
     old = {"method": "htron", "scenario": "goal", "seeds": [0, 1], "sigmas": [0.25], "num_updates": 30,
-           "chunk_updates": 10, "env_overrides": {"backend": "c"}, "algo_overrides": {}, "code": code_fingerprint()}
+           "chunk_updates": 10, "env_overrides": {"backend": "c"}, "algo_overrides": {}, "code": code_fingerprint(),
+           "xla_flags": xla_flags()}
     digest = hashlib.sha256(json.dumps(old, sort_keys=True, default=str).encode()).hexdigest()[:12]
     assert spec.key() == f"htron-goal-{digest}"
     assert RunSpec("htron", "goal", float_grid=(("learning_rate", (1e-3,)),)).key() != RunSpec("htron", "goal").key()
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_fast_min_max=false")
+    assert spec.key() != f"htron-goal-{digest}"
 
 
 # ---------------------------------------------------------------------------- errors

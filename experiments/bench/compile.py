@@ -1,5 +1,5 @@
 """What the portable compile costs: the Fig. 2 joint programs compiled natively and portably
-(experiments/portable_compile.py), side by side in one run (`make bench-compile`).
+(experiments/common/portable_compile.py), side by side in one run (`make bench-compile`).
 
     python -m experiments.bench.compile [--scenarios goal,obstacles] [--updates 2] [--repeats 3]
 
@@ -22,7 +22,7 @@ import sys
 import time
 
 from experiments.bench.subprocess_runner import REPO_ROOT
-from experiments.portable_compile import NATIVE_ENV, PORTABLE_XLA_FLAG
+from experiments.common.portable_compile import NATIVE_ENV, PORTABLE_XLA_FLAG
 
 MARK = "@@COMPILE "
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")

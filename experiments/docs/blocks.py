@@ -215,7 +215,7 @@ BLOCKS = {
         ("goal %: MJX minus C, pp [90 % CI]", "{goal_fraction_mjx_minus_c:+.1f} [{goal_fraction_ci90.0:+.1f}, {goal_fraction_ci90.1:+.1f}]"),
         ("goal %: reading", "{goal_fraction_verdict}")),
         note=EQUIVALENCE_NOTE + " Learned rows: Welch intervals over seeds; the return margin is 10 % of C's mean."),
-    "reproduce-times": Table(REPRODUCE_RUNS, columns=RUN_COLUMNS, note="One run each on the 2-core CPU. \"resumed saved runs\": the run loaded finished training runs from checkpoints (– where the manifest does not say). \"compile\": portable (experiments/portable_compile.py) or native; a native run predates the portable compile and is stale: its command re-makes it."),
+    "reproduce-times": Table(REPRODUCE_RUNS, columns=RUN_COLUMNS, note="One run each on the 2-core CPU. \"resumed saved runs\": the run loaded finished training runs from checkpoints (– where the manifest does not say). \"compile\": portable (experiments/common/portable_compile.py) or native; a native run predates the portable compile and is stale: its command re-makes it."),
     "bench-times": Table(BENCH_RUNS, columns=RUN_COLUMNS),
     "quick-times": Table("results/bench/reproduce.json", rows="runs", where=(("key", ("quick/calibrated/fig2", "calibrated/fig2")),),
                          columns=(("command", "`{key!l}`"), ("wall time s", "{wall_time_s:.0f}"),

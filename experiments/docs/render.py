@@ -17,7 +17,7 @@ import re
 import string
 from typing import Optional, Tuple, Union
 
-from experiments.portable_compile import PORTABLE_XLA_FLAG
+from experiments.common.portable_compile import PORTABLE_XLA_FLAG
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DOC_FILES = ("README.md", "docs/*.md")
