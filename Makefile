@@ -8,7 +8,7 @@ export PYTHONHASHSEED := 0
 # every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu reproduce-fig1 \
+.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-sac reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
 
@@ -92,6 +92,11 @@ bench-gpu: $(STAMP)
 # x 1 CPU and in-process (results/bench/cluster.json; docs/cluster.md).
 bench-cluster: $(STAMP)
 	timeout 1500 $(VPY) -m experiments.bench.cluster $(ARGS)
+
+# Our SAC vs Brax's SAC on the calibrated goal scene: learning curves at the same budget, seeds and
+# evaluator, and both trainers' speed (results/bench/sac.json); ARGS="--smoke --out /tmp/sac.json" is a tiny run.
+bench-sac: $(STAMP)
+	timeout 7200 $(VPY) -m experiments.bench.sac $(ARGS)
 
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce

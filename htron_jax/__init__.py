@@ -1,7 +1,7 @@
 """htron-jax: HTRON (CoRL 2022, heavy-tailed Reinforce) and its baselines in pure JAX.
 
-Algorithms: htron, reinforce, ppo, trpo (and ppo_cauchy, trpo_cauchy), all on one shared
-rollout (which the planners use too) and one network architecture, built by name:
+Algorithms: htron, reinforce, ppo, trpo (and ppo_cauchy, trpo_cauchy), and the off-policy sac,
+all on one shared rollout (which the planners use too) and one network module, built by name:
 
     from htron_jax import make_config, make_trainer, make_train
     train = make_train(env, make_config('htron', num_updates=100))   # episode length: the env's
@@ -15,6 +15,7 @@ from htron_jax.htron import HTRONConfig
 from htron_jax.networks import make_policy_network, make_value_network
 from htron_jax.ppo import PPOConfig
 from htron_jax.reinforce import ReinforceConfig
+from htron_jax.sac import SACConfig
 from htron_jax.rollout import (
     Transition,
     collect_episodes,
@@ -51,6 +52,7 @@ __all__ = [
     "NumpyPolicy",
     "PPOConfig",
     "ReinforceConfig",
+    "SACConfig",
     "TRPOConfig",
     "TrainState",
     "Trainer",

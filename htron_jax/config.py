@@ -78,7 +78,7 @@ class AlgorithmConfig(struct.PyTreeNode):
     num_updates: int = struct.field(pytree_node=False, default=100)  # updates in make_train's run
     hidden_sizes: tuple = struct.field(pytree_node=False, default=DEFAULT_HIDDEN_SIZES)
     distribution: str = struct.field(pytree_node=False, default="gaussian")  # or 'cauchy'
-    network_init: str = struct.field(pytree_node=False, default="scaled")  # or 'pytorch' (networks.py)
+    network_init: str = struct.field(pytree_node=False, default="scaled")  # or 'pytorch', 'lecun_uniform' (networks.py)
 
     def validate(self, episode_length=None):
         """self if every concrete field is valid (and fits `episode_length` when given), else ValueError."""

@@ -16,6 +16,8 @@ Plain random kernels need no linear algebra.
 `network_init="pytorch"` instead reproduces PyTorch's `nn.Linear` default (the paper trained in
 PyTorch): kernels and biases U(-1/sqrt(fan_in), 1/sqrt(fan_in)) on every layer, output layer
 included, so the initial action mean is clearly non-zero and differs from state to state.
+`network_init="lecun_uniform"` (zero biases) with `activation="relu"` is Brax's SAC network
+(SAC's default, htron_jax/sac.py), so our SAC and Brax's start from the same kind of network.
 """
 
 from typing import Sequence
@@ -33,7 +35,8 @@ def scaled_init(gain: float):
     return nn.initializers.variance_scaling(gain**2, "fan_avg", "uniform")
 
 
-INITS = ("scaled", "pytorch")
+INITS = ("scaled", "pytorch", "lecun_uniform")
+ACTIVATIONS = {"tanh": jnp.tanh, "relu": nn.relu}
 
 
 def pytorch_uniform(fan_in: int):
@@ -49,17 +52,21 @@ class MLP(nn.Module):
     out_size: int
     out_gain: float
     network_init: str = "scaled"  # not `init`: that is flax.linen.Module.init
+    activation: str = "tanh"  # or 'relu' (SAC, as Brax's SAC networks)
 
     def dense(self, x, width, gain, name):
         if self.network_init == "pytorch":
             u = pytorch_uniform(x.shape[-1])
             return nn.Dense(width, kernel_init=u, bias_init=u, name=name)(x)
+        if self.network_init == "lecun_uniform":
+            return nn.Dense(width, kernel_init=nn.initializers.lecun_uniform(), name=name)(x)
         return nn.Dense(width, kernel_init=scaled_init(gain), name=name)(x)
 
     @nn.compact
     def __call__(self, x):
+        activation = ACTIVATIONS[self.activation]
         for i, width in enumerate(self.hidden_sizes):
-            x = jnp.tanh(self.dense(x, width, np.sqrt(2.0), f"hidden_{i}"))
+            x = activation(self.dense(x, width, np.sqrt(2.0), f"hidden_{i}"))
         return self.dense(x, self.out_size, self.out_gain, "out")
 
 

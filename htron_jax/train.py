@@ -22,7 +22,7 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 
-from htron_jax import htron, ppo, reinforce, trpo
+from htron_jax import htron, ppo, reinforce, sac, trpo
 from htron_jax.config import check_action_bound, resolve_episode_length
 from htron_jax.rollout import collect_episodes, episode_metrics, from_action_fn
 from htron_jax.train_state import TrainState, lockstep_update
@@ -37,6 +37,7 @@ METHODS = {
     "trpo": (trpo, trpo.TRPOConfig()),
     "ppo_cauchy": (ppo, ppo.PPOConfig(distribution="cauchy")),
     "trpo_cauchy": (trpo, trpo.TRPOConfig(distribution="cauchy")),
+    "sac": (sac, sac.SACConfig()),  # off-policy; not one of the paper's methods
 }
 _MODULE_BY_CONFIG = {type(config): module for module, config in METHODS.values()}
 

@@ -62,8 +62,9 @@ def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_
     """An Algorithm whose update is rollout-then-learn.
 
     learn_step(train_state, transitions, final_env_state, rng or None) -> (params, opt_state,
-    diagnostics); a diagnostic is a per-update scalar or a per-episode [episodes_per_update]
-    array, and is broadcast to [episodes_per_update] so every metric has one shape.
+    diagnostics[, other]); a diagnostic is a per-update scalar or a per-episode [episodes_per_update]
+    array, and is broadcast to [episodes_per_update] so every metric has one shape. `other`, when
+    returned, is a dict of further train-state fields the step replaces (SAC: its replay buffer).
     The update's rng splits into (next rng, rollout rng[, learn rng]).
     """
 
@@ -75,10 +76,12 @@ def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_
 
     def learn(state, transitions, final_env_state):
         k = keys(state)
-        params, opt_state, diagnostics = learn_step(state, transitions, final_env_state, k[2] if learn_uses_rng else None)
+        params, opt_state, diagnostics, *other = learn_step(state, transitions, final_env_state,
+                                                            k[2] if learn_uses_rng else None)
         metrics = episode_metrics(transitions)
         metrics.update({name: jnp.broadcast_to(v, (episodes_per_update,)) for name, v in diagnostics.items()})
-        new_state = state.replace(params=params, opt_state=opt_state, rng=k[0], update_step=state.update_step + 1)
+        new_state = state.replace(params=params, opt_state=opt_state, rng=k[0], update_step=state.update_step + 1,
+                                  **(other[0] if other else {}))
         return new_state, metrics
 
     def update(state):

@@ -78,7 +78,7 @@ def test_paper_defaults():
     distributions = {method: make_config(method).distribution for method in METHODS}
     assert distributions == {
         "htron": "cauchy", "reinforce": "gaussian", "ppo": "gaussian", "trpo": "gaussian",
-        "ppo_cauchy": "cauchy", "trpo_cauchy": "cauchy",
+        "ppo_cauchy": "cauchy", "trpo_cauchy": "cauchy", "sac": "gaussian",  # SAC's: tanh-squashed
     }
     assert all(make_config(method).action_bound == 1.0 for method in METHODS)
 
@@ -343,5 +343,5 @@ def test_pytorch_init_matches_nn_linear_default():
     scaled = make_policy_network(2, (64, 64))
     mean_scaled = np.asarray(scaled.apply(scaled.init(jax.random.PRNGKey(0), obs), obs))
     assert np.abs(mean_torch).mean() > 10 * np.abs(mean_scaled).mean()
-    with pytest.raises(ValueError, match="network_init must be one of \\['pytorch', 'scaled'\\], got 'xavier'"):
+    with pytest.raises(ValueError, match="network_init must be one of \\['lecun_uniform', 'pytorch', 'scaled'\\], got 'xavier'"):
         make_config("htron", network_init="xavier")

@@ -22,7 +22,8 @@ import jax.numpy as jnp
 
 import envs
 from experiments.common.provenance import atomic_write_json, manifest
-from htron_jax.train import METHODS, make_config, make_trainer
+from experiments.paper.settings import METHODS  # the paper's methods; SAC's speed: make bench-sac
+from htron_jax.train import make_config, make_trainer
 
 
 def timed(fn, *args, repeats=3):

@@ -9,7 +9,7 @@ from experiments.docs.render import Table
 
 LABELS = {  # display names of the method and planner keys used in the results files
     "htron": "HTRON", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
-    "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "dwa": "DWA", "ego_graph": "Ego-graph",
+    "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "sac": "SAC", "dwa": "DWA", "ego_graph": "Ego-graph",
     "calibrated/fig2": "make reproduce-fig2", "quick/calibrated/fig2": "QUICK=1 make reproduce-fig2",  # runs of reproduce.json
 }
 SCENES = (("goal", "goal reaching"), ("obstacles", "obstacle avoidance"), ("terrain", "uneven terrain"))

@@ -15,14 +15,17 @@ from experiments.common.presets import ALGO_PRESETS, DEFAULT_PRESET, PRESETS, ch
 from htron_jax.train import METHODS as _METHOD_CONFIGS
 from htron_jax.train import make_config, make_trainer
 
-METHODS = tuple(_METHOD_CONFIGS)  # htron, reinforce, ppo, trpo, ppo_cauchy, trpo_cauchy
+# Methods of htron_jax that are not the paper's: they join the figures, Table 1, the study and
+# the verdict only through a protocol amendment (results/study/protocol.md) and its runs.
+NOT_IN_THE_PAPER = ("sac",)
+METHODS = tuple(m for m in _METHOD_CONFIGS if m not in NOT_IN_THE_PAPER)  # the six of Fig. 2
 SCENARIOS = tuple(envs.SCENARIOS)
 PLANNERS = ("dwa", "ego_graph")
 GAUSSIAN = tuple(m for m in METHODS if make_config(m).distribution == "gaussian")  # Fig. 3's sigma 0.5
 LABELS = {"htron": "HTRON (ours)", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
-          "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "dwa": "DWA", "ego_graph": "Ego-graph"}
+          "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "sac": "SAC", "dwa": "DWA", "ego_graph": "Ego-graph"}
 COLORS = {"htron": "tab:red", "reinforce": "tab:blue", "ppo": "tab:green", "trpo": "tab:purple",
-          "ppo_cauchy": "tab:olive", "trpo_cauchy": "tab:brown", "dwa": "tab:gray", "ego_graph": "black"}
+          "ppo_cauchy": "tab:olive", "trpo_cauchy": "tab:brown", "sac": "tab:cyan", "dwa": "tab:gray", "ego_graph": "black"}
 SCENARIO_TITLES = {"goal": "(a) Goal reaching", "obstacles": "(b) Obstacle avoidance", "terrain": "(c) Uneven terrain"}
 
 # Paper, Fig. 2 caption: 300-step episodes, ~100-140 training episodes (30k-42k steps), 6 seeds.

@@ -252,7 +252,7 @@ def parser():
     p = argparse.ArgumentParser(prog="python -m experiments.sweeps", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--methods", nargs="*", default=["htron"],
-                   help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy (default htron)")
+                   help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy sac (default htron)")
     p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS) + " (default goal)")
     p.add_argument("--seeds", nargs="*", default=["0-5"], help="ranges and lists: 0-19, 0,3,7 (default 0-5)")
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
