@@ -96,7 +96,7 @@ bench-cluster: $(STAMP)
 # Our SAC vs Brax's SAC on the calibrated goal scene: learning curves at the same budget, seeds and
 # evaluator, and both trainers' speed (results/bench/sac.json); ARGS="--smoke --out /tmp/sac.json" is a tiny run.
 bench-sac: $(STAMP)
-	timeout 7200 $(VPY) -m experiments.bench.sac $(ARGS)
+	timeout 10800 $(VPY) -m experiments.bench.sac $(ARGS)
 
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce

@@ -262,7 +262,7 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
             zeros = {k: jnp.zeros((), jnp.float32) for k in LOSSES}
             return carry, dict(zeros, **{"train/alpha": jnp.exp(state.params["log_alpha"])})
 
-        ready = buffer.size >= config.min_replay
+        ready = buffer.size >= config.min_replay  # vmapped over seeds, cond runs both branches and selects
         (params, opt_state, target_q), diagnostics = jax.lax.cond(ready, train, wait)
         grad_steps = state.grad_steps + ready.astype(jnp.int32) * steps_per_update
         diagnostics.update({"train/grad_steps": grad_steps, "train/replay_size": buffer.size})
