@@ -17,8 +17,9 @@ from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-LOG_2PI = jnp.log(2.0 * jnp.pi)
+LOG_2PI = np.float32(np.log(2.0 * np.pi))  # numpy, not jnp: importing htron_jax must not start JAX's backend
 
 
 class Distribution(NamedTuple):
