@@ -210,8 +210,8 @@ def test_bad_config_raises_a_clear_error(method, overrides, message):
 def test_bad_config_built_directly_is_rejected_by_make_trainer_and_unknown_method():
     with pytest.raises(ValueError, match=r"gamma must be in \(0.0, 1.0\), got 1.5"):
         make_trainer(PointGoalEnv(), HTRONConfig(gamma=1.5), episode_length=TINY_LENGTH)
-    with pytest.raises(ValueError, match=r"method must be one of .* got 'sac'"):
-        make_config("sac")
+    with pytest.raises(ValueError, match=r"method must be one of .* got 'a2c'"):
+        make_config("a2c")
 
 
 def test_episode_length_comes_from_the_env_or_one_explicit_argument():
