@@ -15,6 +15,7 @@ import dataclasses
 import json
 import os
 
+from experiments.common.provenance import REPO_ROOT
 from experiments.paper.settings import ALGO_PRESETS, METHODS, run_spec
 
 SEEDS = tuple(range(20))  # 0-5 are Fig. 2's reported seeds, 6-19 new (amendment 8)
@@ -79,7 +80,7 @@ def make_cells(quick: bool, selection: dict = None) -> list:
 
     size = QUICK if quick else FULL
     if selection is None:
-        with open(SELECTION) as f:
+        with open(os.path.join(REPO_ROOT, SELECTION)) as f:  # the committed study's, from any working directory
             selection = json.load(f)
     one = (("1x", size["updates"]),)
     cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in METHODS), one)

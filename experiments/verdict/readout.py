@@ -16,6 +16,7 @@ import os
 
 import numpy as np
 
+from experiments.common.provenance import REPO_ROOT
 from experiments.common.rows import load_rows
 from experiments.common.stats import ALPHA, holm, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
@@ -67,7 +68,7 @@ def held_out_ranking(tuning: dict) -> tuple:
 
 
 def load_ranking(path: str = TUNING) -> tuple:
-    with open(path) as f:
+    with open(os.path.join(REPO_ROOT, path)) as f:  # the committed study's, from any working directory
         return held_out_ranking(json.load(f))
 
 
