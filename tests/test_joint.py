@@ -177,3 +177,12 @@ def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(m
     results = scheduling.run_joint_programs(programs, None, 2)
     assert started == ["long", "short", "tie"]
     assert results == {"short": "short", "tie": "tie", "long": "long"}
+
+
+def test_the_obstacle_scene_is_split_in_two_by_method_and_nothing_else_is():
+    from experiments.paper.train_all import split_by_method
+
+    groups = {("obstacles", (0.25,)): list("abcde"), ("goal", (0.25,)): list("xyz")}
+    assert split_by_method(groups) == {("obstacles", (0.25,), "1of2"): list("abc"),
+                                       ("obstacles", (0.25,), "2of2"): list("de"),
+                                       ("goal", (0.25,), "1of1"): list("xyz")}

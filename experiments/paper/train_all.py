@@ -68,7 +68,6 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
     scenarios = scenarios or FIGURES[figure][0]
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset, backend)
-    order = sorted(groups, key=lambda g: -_SCENARIO_COST.get(g[0], 1.0))
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that
     # program: loaded when Fig. 2 finished it, resumed when it was stopped, trained whole when
     # Fig. 3 runs first (Fig. 2 then loads it). A joint program gives each run exactly what it
@@ -80,7 +79,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
         if cover and wanted[key] <= {s.key() for s in cover}:
             groups[key] = cover
 
-    pieces = split_by_method({key: groups[key] for key in order})
+    pieces = split_by_method(groups)
     cost = {key: _SCENARIO_COST.get(key[0], 1.0) * len(specs) / len(groups[key[:2]]) for key, specs in pieces.items()}
     programs = {key: pieces[key] for key in sorted(pieces, key=lambda k: -cost[k])}  # stable: longest first
 
