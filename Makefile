@@ -8,7 +8,7 @@ export PYTHONHASHSEED := 0
 # every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
-.PHONY: venv test test-all sweep study bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
+.PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
         reproduce-all clean
 
@@ -51,6 +51,10 @@ sweep: $(STAMP)
 # The interpretation study of results/study/protocol.md (QUICK=1: a smoke test under results/quick/study).
 study: $(STAMP)
 	$(VPY) -m experiments.study all $(if $(QUICK),--quick,) $(BACKEND_ARG)
+
+# The same tuning rule for the methods that are not the paper's (SAC; protocol amendment 13).
+study-tune-added: $(STAMP)
+	$(VPY) -m experiments.study tune-added $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 # Rewrites the tables of README.md and docs/ from the committed results (--check: compare only).
 .PHONY: docs

@@ -47,12 +47,12 @@ class SACConfig(AlgorithmConfig):
     """SAC hyperparameters. The defaults are Brax's SAC as a user calls it, untuned: batch 256,
     learning rate 3e-4, discount 0.99, min replay 2,000, tau 0.005, and Brax's num_envs 16 with
     grad_updates_per_step 4, i.e. 4 gradient steps per 16 env steps = 0.25 per env step. Also
-    Brax's: 2 x 256 relu networks with lecun-uniform kernels, alpha's own Adam at 3e-4 from
-    alpha = 1, and a target entropy of -0.5 per action dimension (Haarnoja et al. use -1).
+    Brax's: 2 x 256 relu networks with lecun-uniform kernels, alpha's own Adam (at the learning
+    rate unless set) from alpha = 1, and a target entropy of -0.5 per action dimension (Haarnoja et al. use -1).
     The replay buffer holds the whole run unless `replay_capacity` is set (Brax's default)."""
 
     learning_rate: float = 3e-4  # Adam, policy and Q networks
-    alpha_learning_rate: float = 3e-4  # Adam on log(alpha)
+    alpha_learning_rate: Optional[float] = None  # Adam on log(alpha); None: learning_rate's (tuned as one)
     tau: float = 0.005  # polyak step of the target Q networks
     target_entropy_per_action_dim: float = -0.5
     batch_size: int = struct.field(pytree_node=False, default=256)  # transitions per gradient step
@@ -66,7 +66,8 @@ class SACConfig(AlgorithmConfig):
     def check_method_fields(self, episode_length):
         check_choice("distribution", self.distribution, ("gaussian",))  # tanh-squashed
         check_choice("activation", self.activation, ACTIVATIONS)
-        check_positive("alpha_learning_rate", self.alpha_learning_rate)
+        if self.alpha_learning_rate is not None:
+            check_positive("alpha_learning_rate", self.alpha_learning_rate)
         check_interval("tau", self.tau, 0.0, 1.0, high_open=False)
         check_interval("target_entropy_per_action_dim", self.target_entropy_per_action_dim, -np.inf, np.inf)
         check_positive_int("batch_size", self.batch_size)
@@ -97,6 +98,12 @@ def gradient_steps_per_update(config: SACConfig, episode_length: int) -> int:
         raise ValueError(f"grad_steps_per_env_step x env steps per update = {config.grad_steps_per_env_step} x "
                          f"{env_steps} = {exact:g} must be a whole number >= 1")
     return steps
+
+
+def alpha_learning_rate(config: SACConfig):
+    """The temperature's Adam step: its own field, or the networks' learning rate (Brax's default
+    run has both at 3e-4; the study's tuning moves all three together)."""
+    return config.learning_rate if config.alpha_learning_rate is None else config.alpha_learning_rate
 
 
 def replay_capacity(config: SACConfig, episode_length: int) -> int:
@@ -206,7 +213,7 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
     steps_per_update = gradient_steps_per_update(config, episode_length)
     capacity = replay_capacity(config, episode_length)
     optimizers = {"policy": optax.adam(config.learning_rate), "q": optax.adam(config.learning_rate),
-                  "log_alpha": optax.adam(config.alpha_learning_rate)}
+                  "log_alpha": optax.adam(alpha_learning_rate(config))}
     alpha_loss, critic_loss, actor_loss = make_losses(policy, q, config, config.target_entropy_per_action_dim * action_size)
 
     def init(rng, sigma):  # sigma is kept in the state but never used: SAC learns its own scale
