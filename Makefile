@@ -9,7 +9,7 @@ export PYTHONHASHSEED := 0
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 
 .PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
-        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict \
+        reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict reproduce-sigma \
         reproduce-all clean
 
 # SCHEDULER=tcp://host:8786 runs every training program of these targets as a task on that Dask
@@ -151,6 +151,11 @@ reproduce-mechanism-all: reproduce-mechanism reproduce-ablation reproduce-table1
 # the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 reproduce-verdict: $(STAMP)
 	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,) $(BACKEND_ARG)
+
+# The sigma test (protocol amendment 13): HTRON, Reinforce and PPO on the goal scene at sigma
+# 0.02-0.25, 20 seeds; does HTRON gain over Reinforce as sigma shrinks?
+reproduce-sigma: $(STAMP)
+	$(VPY) -m experiments.sigma_test $(if $(QUICK),--quick,) $(BACKEND_ARG)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

@@ -1,0 +1,79 @@
+"""CLI of the sigma test: `python -m experiments.sigma_test [--quick] [--jobs N]` (make reproduce-sigma).
+
+Trains HTRON, Reinforce and PPO on the goal scene (calibrated preset, tuned learning rates), seeds
+0-19, sigma in {0.02, 0.05, 0.1, 0.25} (vmapped in each method's sweep), 120 episodes, as ONE joint
+program checkpointed under results/checkpoints (rerun to resume). Writes per_seed.csv,
+differences.csv, differences.md, decision.json, sigma.png and manifest.json to results/sigma/
+(results/quick/sigma/ with --quick, a smoke test, not evidence). The rule: protocol amendment 13.
+"""
+
+from __future__ import annotations
+
+from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+
+import dataclasses
+import os
+import time
+
+from experiments.common.cli import experiment_cli
+
+FULL = dict(seeds=tuple(range(20)), updates=120, chunk=10, last=20)
+QUICK = dict(seeds=(0, 1), updates=4, chunk=2, last=2)
+PRESET = "calibrated"
+OUTPUTS = ["per_seed.csv", "differences.csv", "differences.md", "decision.json", "sigma.png"]
+
+parse_args = experiment_cli("python -m experiments.sigma_test", __doc__, "sigma",
+                            "2 seeds, 4 episodes: a smoke test")
+
+
+def make_specs(quick: bool, backend: str = "c") -> tuple:
+    """One spec per method: the figures' run spec at every sigma of the test."""
+    from experiments.common.backend import on_backend
+    from experiments.paper.settings import run_spec
+    from experiments.sigma_test.readout import METHODS, SIGMAS
+
+    size = QUICK if quick else FULL
+    specs = []
+    for method in METHODS:
+        spec = run_spec(method, "goal", SIGMAS[0], False, PRESET)
+        spec = dataclasses.replace(spec, seeds=size["seeds"], sigmas=SIGMAS, num_updates=size["updates"],
+                                   chunk_updates=size["chunk"])
+        specs.append(on_backend(spec, backend))
+    return tuple(specs)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    from experiments.common.cli import output_folder
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+    from experiments.paper.settings import checkpoint_dir
+    from experiments.sigma_test import readout
+    from experiments.sweeps.programs import run_joint_programs
+
+    t0, folder = time.time(), output_folder(args, "sigma")
+    size = QUICK if args.quick else FULL
+    specs = make_specs(args.quick, args.backend)
+    results = run_joint_programs({"sigma": specs}, checkpoint_dir(), args.jobs)["sigma"]
+    rows = readout.per_seed_rows(results, size["last"])
+    diffs = readout.differences(rows)
+    verdict = readout.decision(diffs)
+    md = readout.markdown(diffs, verdict)  # every read-out computed before the first file is written
+    atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
+    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
+    atomic_write_text(os.path.join(folder, "differences.md"), md)
+    atomic_write_json(os.path.join(folder, "decision.json"), verdict)
+    readout.plot(rows, os.path.join(folder, "sigma.png"))
+    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+        config={"protocol": "results/study/protocol.md (amendment 13, the sigma test)", "quick": args.quick,
+                "jobs": args.jobs, "backend": args.backend, "preset": PRESET, "scenario": "goal",
+                "sigmas": list(readout.SIGMAS), "last_episodes": size["last"], "updates": size["updates"],
+                "run_keys": {s.method: s.key() for s in specs},
+                "algo_overrides": {s.method: dict(s.algo_overrides) for s in specs}},
+        seeds=size["seeds"], wall_time_s=time.time() - t0, train_wall_time_s=round(results[0].wall_time_s, 2),
+        resumed_updates=results[0].resumed_from, outputs=OUTPUTS))
+    print(md)
+    print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
