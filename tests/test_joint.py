@@ -4,6 +4,8 @@ Tiny configuration: 2 seeds, 16-step episodes, C physics."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import jax
 import numpy as np
 import pytest
@@ -182,7 +184,24 @@ def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(m
 def test_the_obstacle_scene_is_split_in_two_by_method_and_nothing_else_is():
     from experiments.paper.train_all import split_by_method
 
-    groups = {("obstacles", (0.25,)): list("abcde"), ("goal", (0.25,)): list("xyz")}
-    assert split_by_method(groups) == {("obstacles", (0.25,), "1of2"): list("abc"),
-                                       ("obstacles", (0.25,), "2of2"): list("de"),
-                                       ("goal", (0.25,), "1of1"): list("xyz")}
+    def specs(names):
+        return [SimpleNamespace(method=n) for n in names]
+
+    groups = {("obstacles", (0.25,)): specs("abcde"), ("goal", (0.25,)): specs("xyz")}
+    assert split_by_method(groups) == {("obstacles", (0.25,), "1of2"): specs("abc"),
+                                       ("obstacles", (0.25,), "2of2"): specs("de"),
+                                       ("goal", (0.25,), "1of1"): specs("xyz")}
+
+
+def test_a_method_not_in_the_paper_is_a_program_of_its_own_and_moves_no_other_run():
+    from experiments.paper.train_all import groups_of, program_cost, split_by_method
+
+    paper = groups_of("fig2", False, ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy"),
+                      ("goal", "obstacles"), "calibrated")
+    with_sac = groups_of("fig2", False, ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy", "sac"),
+                         ("goal", "obstacles"), "calibrated")
+    before, after = split_by_method(paper), split_by_method(with_sac)
+    assert {k: v for k, v in after.items() if k[2] != "sac"} == before  # the same programs, so the same checkpoints
+    assert [s.method for s in after[("goal", (0.25,), "sac")]] == ["sac"]
+    assert [s.method for s in after[("obstacles", (0.25,), "sac")]] == ["sac"]
+    assert program_cost(after[("goal", (0.25,), "sac")]) > program_cost(before[("goal", (0.25,), "1of1")])

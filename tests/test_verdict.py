@@ -75,6 +75,7 @@ def test_the_cells_follow_amendment_8_on_the_committed_selection():
     for cell in cells.values():
         assert {s.seeds for s in cell.specs} == {tuple(range(20))} and {s.sigmas for s in cell.specs} == {(0.25,)}
     assert [s.method for s in cells["budget"].specs] == list(c.BUDGET_METHODS)
+    assert "sac" in c.BUDGET_METHODS and all(s.specs[-1].method == "sac" for s in cells.values())  # amendment 13
     assert {s.num_updates for s in cells["budget"].specs} == {1200}
     assert cells["budget"].reads == (("1x", 120), ("3x", 360), ("10x", 1200))
     assert {s.num_updates for s in cells["fig2/obstacles"].specs} == {120}
@@ -177,3 +178,15 @@ def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_
             assert (tmp_path / name).read_text() == f.read(), name
     record = json.loads((tmp_path / "readout_manifest.json").read_text())
     assert record["config"]["readout_only"] is True and record["seeds"] == list(range(20))
+
+
+def test_a_cell_with_sac_adds_htron_minus_sac_to_the_family():
+    cell = c.Cell("fig2/goal", "chosen", "goal", (), (("1x", 20),))
+    results = [fake(m, np.repeat(np.asarray(v)[:, None], 20, 1), np.zeros((3, 20)))
+               for m, v in (("htron", [1.0, 2.0, 3.0]), ("reinforce", [0.0, 1.0, 2.0]), ("ppo", [4.0, 5.0, 6.0]),
+                            ("sac", [30.0, 31.0, 35.0]))]
+    diffs = readout.differences(readout.per_seed_rows(cell, results), ("ppo", "reinforce"))
+    sac = {d["metric"]: d for d in diffs if d["comparison"] == "htron - sac"}
+    assert sac["return"]["baseline"] == "sac" and sac["return"]["diff"] == pytest.approx(2.0 - 32.0)
+    assert {d["family_size"] for d in diffs} == {6}
+    assert "htron - sac" in readout.markdown(diffs)

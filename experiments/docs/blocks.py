@@ -73,6 +73,24 @@ def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("HTRON
                  note=VERDICT_NOTE)
 
 
+WHICH_RATE = "{%s_goal_rate:.1P} % [{%s_goal_low:.1P}, {%s_goal_high:.1P}]"
+
+
+def which_method(path, seeds):
+    """The user's table (protocol amendment 13): per scene and budget, the method to pick and HTRON."""
+    return Table(path, columns=(
+        ("scene", "{scenario}"), ("budget", "{budget}"), ("pick", "{best!l}"),
+        ("its goal rate [95 % CI]", WHICH_RATE % ("best", "best", "best")), ("its return", "{best_return:.0f}"),
+        ("HTRON's goal rate [95 % CI]", WHICH_RATE % ("htron", "htron", "htron")), ("HTRON's return", "{htron_return:.0f}"),
+        ("methods compared", "{methods}")),
+        note=f"The pick: the highest mean goal rate of the last 20 training episodes over {seeds} seeds (ties: the "
+             "highest mean last-20 return). Goal rates pool those episodes; the interval resamples whole seeds "
+             "(10,000 resamples). Budget 1x: the paper's 120 episodes x 300 steps; 10x: 1,200 episodes.")
+
+
+SIGMA_DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
+
+
 def control(path, sigma):
     return Table(path, where=(("sigma", (sigma,)),), columns=(
         ("method", "{method!l}"), ("delta", "{delta:.0f}"),
@@ -130,6 +148,15 @@ BLOCKS = {
     "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
     "endstates-literal": end_states("results/table1/table1.csv"),
     "verdict": verdict(),
+    "which-method-fig2": which_method("results/calibrated/fig2/which_method.csv", 6),
+    "which-method-verdict": which_method("results/verdict/which_method.csv", 20),
+    "sigma-test": Table("results/sigma/differences.csv", columns=(("sigma", "{sigma}"), ("HTRON minus", "{comparison}")),
+                        pivot=("metric", (("return", "return", SIGMA_DIFF), ("return", "return: Holm p", HOLM),
+                                          ("goal rate", "goal rate (pp)", DIFF_PP), ("goal rate", "goal rate: Holm p", HOLM)),
+                               SIGMA_DIFF),
+                        note="Goal reaching, calibrated preset, 20 seeds, 120 episodes; last-20 return and goal rate. "
+                             "Difference of seed means [95 % Welch interval] (resolves: 80 % power at two-sided 5 %); "
+                             "Holm p over the test's 16 read-outs."),
     "headline": verdict(("budget",), columns=(("training budget", "{read}"), ("HTRON minus", "{baseline!l}"))),
     "control-start-0": control("results/control/cells.csv", "0.25"),
     "control-start-2": control("results/control/start_2_2/cells.csv", "0.25"),

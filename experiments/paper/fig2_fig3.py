@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 
-from experiments.paper.settings import (COLORS, LABELS, METHODS, SCENARIO_TITLES, SCENARIOS, env_config, out_dir,
-                               settings, sigma_for)
+from experiments.common.budget import gradient_steps
+from experiments.paper.settings import (COLORS, LABELS, SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings,
+                                        sigma_for)
 from experiments.common.stats import mean_ci95, smooth
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
@@ -37,6 +38,11 @@ def curves_csv(results, figure):
     return buf.getvalue()
 
 
+def methods_of(results):
+    """The methods of `results`, in their order."""
+    return list(dict.fromkeys(m for m, _ in results))
+
+
 def episode_lengths(results):
     """Control steps per training episode, per scenario, from the env configs trained on."""
     return {sc: env_config(r.spec).episode_length for (_, sc), r in results.items()}
@@ -55,7 +61,7 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
     fig, axes = plt.subplots(1, len(scenarios), figsize=(16 if len(scenarios) > 1 else 8, 4.6), squeeze=False)
     axes = axes[0]
     for ax, scenario in zip(axes, scenarios):
-        for method in METHODS:
+        for method in methods_of(results):
             if (method, scenario) not in results:
                 continue
             r = results[(method, scenario)]
@@ -81,7 +87,9 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
 
 
 def summary_rows(results, last=20):
-    """Per run: mean return of each seed's last `last` episodes (mean, CI over seeds), success rate."""
+    """Per run: mean return of each seed's last `last` episodes (mean, CI over seeds), success rate,
+    and what the result cost: env steps and gradient steps per run (experiments.common.budget),
+    and the training seconds of the program it ran in (shared with its program's other methods)."""
     rows = []
     for (method, scenario), r in results.items():
         ret, succ = per_episode(r, "return"), per_episode(r, "success")
@@ -90,6 +98,8 @@ def summary_rows(results, last=20):
         rows.append(dict(scenario=scenario, method=method, sigma=r.spec.sigmas[0],
                          final_return_mean=float(m[0]), final_return_ci95=float(h[0]),
                          final_success_rate=float(succ[:, -last:].mean()),
+                         env_steps_per_run=int(round(per_episode(r, "length").sum(1).mean())),  # mean over seeds
+                         gradient_steps_per_run=gradient_steps(r),
                          joint_program_train_s=round(r.wall_time_s, 1)))
     return rows
 
@@ -102,11 +112,11 @@ def print_table(rows):
 
 
 def program_seconds(results):
-    """Training seconds per scenario: each (scenario, sigma) is one joint program whose time all
-    its methods share, so each program is counted once."""
+    """Training seconds per scenario: a joint program's time is shared by all its methods, so each
+    program (a scenario's methods may run in several) is counted once."""
     seen, out = set(), {}
     for (_, scenario), r in results.items():
-        key = (scenario, r.spec.sigmas)
+        key = (scenario, r.spec.sigmas, r.wall_time_s)  # a program's methods share its wall time
         if key not in seen:
             seen.add(key)
             out[scenario] = round(out.get(scenario, 0.0) + r.wall_time_s, 2)
@@ -125,12 +135,20 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     rows = summary_rows(results)
     atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
     plot_curves(results, figure, os.path.join(folder, f"{figure}.png"), preset=preset)
+    outputs = ["curves.csv", "summary.csv", f"{figure}.png"]
+    if figure == "fig2":  # the user's table at the paper's budget, 6 seeds (its 20-seed form: the verdict's)
+        from experiments.common.which_method import seed_rows, which_method
+
+        rows_by_seed = [row for sc in SCENARIOS for row in seed_rows(
+            [r for (_, s), r in results.items() if s == sc], 20, scenario=sc, budget="1x")]
+        atomic_write_csv(os.path.join(folder, "which_method.csv"), which_method(rows_by_seed, 20))
+        outputs.append("which_method.csv")
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "preset": preset, "backend": backend, "jobs": jobs, "methods": METHODS,
+        config={"figure": figure, "quick": quick, "preset": preset, "backend": backend, "jobs": jobs, "methods": methods_of(results),
                 "scenarios": sorted({sc for _, sc in results}),
-                "sigmas": {m: sigma_for(m, figure) for m in METHODS}, "num_updates": spec.num_updates,
+                "sigmas": {m: sigma_for(m, figure) for m in methods_of(results)}, "num_updates": spec.num_updates,
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update
                                         for (m, _), r in results.items()},
                 "episode_length": episode_lengths(results),
@@ -139,7 +157,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
         seeds=s["seeds"], wall_time_s=time.time() - t0,
         train_wall_time_s=program_seconds(results),
         resumed_updates={f"{m}/{sc}": r.resumed_from for (m, sc), r in results.items()},
-        outputs=["curves.csv", "summary.csv", f"{figure}.png"]))
+        outputs=outputs))
     print_table(rows)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
     return results

@@ -18,7 +18,8 @@ from htron_jax.train import make_config, make_trainer
 # Methods of htron_jax that are not the paper's: they join the figures, Table 1, the study and
 # the verdict only through a protocol amendment (results/study/protocol.md) and its runs.
 NOT_IN_THE_PAPER = ("sac",)
-METHODS = tuple(m for m in _METHOD_CONFIGS if m not in NOT_IN_THE_PAPER)  # the six of Fig. 2
+METHODS = tuple(m for m in _METHOD_CONFIGS if m not in NOT_IN_THE_PAPER)  # the paper's six
+COMPARED = METHODS + NOT_IN_THE_PAPER  # Fig. 2, Table 1 and the verdict: the six and SAC (amendment 13)
 SCENARIOS = tuple(envs.SCENARIOS)
 PLANNERS = ("dwa", "ego_graph")
 GAUSSIAN = tuple(m for m in METHODS if make_config(m).distribution == "gaussian")  # Fig. 3's sigma 0.5
@@ -31,6 +32,8 @@ SCENARIO_TITLES = {"goal": "(a) Goal reaching", "obstacles": "(b) Obstacle avoid
 # Paper, Fig. 2 caption: 300-step episodes, ~100-140 training episodes (30k-42k steps), 6 seeds.
 FULL = dict(seeds=(0, 1, 2, 3, 4, 5), num_updates=120, chunk_updates=10, eval_episodes_per_seed=17)
 QUICK = dict(seeds=(0, 1), num_updates=15, chunk_updates=5, eval_episodes_per_seed=10)
+# A smoke test's runs are a few episodes long: SAC starts learning after one episode, not 2,000 steps.
+QUICK_ALGO = {"sac": {"min_replay": 256}}
 ROOT = "results"
 
 # Presets: the env half per scenario (envs/presets.py) and the algorithm half per method
@@ -42,6 +45,7 @@ ROOT = "results"
 # "budget" is not in the paper: Fig. 2's goal-reaching runs with 10x the episodes (the budget
 # axis of protocol amendment 5), to see who learns the task when given the time.
 FIGURES = {"fig2": (SCENARIOS, 1), "fig3": (SCENARIOS, 1), "budget": (("goal",), 10)}
+FIGURE_METHODS = {"fig2": COMPARED, "fig3": METHODS, "budget": METHODS}  # Fig. 3's sigma axis is the paper's
 
 
 def settings(quick: bool):
@@ -66,12 +70,13 @@ def sigma_for(method: str, figure: str) -> float:
 
 def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1, backend=DEFAULT_BACKEND):
     """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
-    written out in the spec (so its key and manifest name every value), on `backend`."""
+    written out in the spec (so its key and manifest name every value), on `backend`; a --quick
+    run adds QUICK_ALGO."""
     from experiments.sweeps.runner import RunSpec
 
     s = settings(quick)
     env = tuple(sorted(envs.preset_overrides(check_preset(preset), scenario).items()))
-    algo = tuple(sorted(ALGO_PRESETS[preset].get(method, {}).items()))
+    algo = tuple(sorted({**ALGO_PRESETS[preset].get(method, {}), **(QUICK_ALGO.get(method, {}) if quick else {})}.items()))
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
                    num_updates=budget_factor * s["num_updates"], chunk_updates=budget_factor * s["chunk_updates"],
                    env_overrides=with_backend((("backend", "c"),) + env, backend), algo_overrides=algo)

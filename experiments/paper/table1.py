@@ -21,9 +21,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.common.budget import gradient_steps
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
 from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, wilson_ci95
-from experiments.paper.settings import LABELS, METHODS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings, trainer_for
+from experiments.paper.settings import (COMPARED, LABELS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings,
+                                        trainer_for)
 from experiments.paper.train_all import train_all
 
 
@@ -55,21 +57,35 @@ def per_seed(evaluate, seeds, *per_seed_args):
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+def sampling_act(trainer, policy_params, sigma):
+    """The ActFn that samples a trained policy as its training did: the fixed-sigma distribution
+    of the paper's methods, or SAC's tanh-squashed Gaussian with its learned scale."""
+    from htron_jax import sac
+    from htron_jax.distributions import get_distribution
+    from htron_jax.rollout import make_policy_fn
+
+    if isinstance(trainer.policy_network, sac.SquashedGaussianPolicy):
+        def act(rng, state):
+            action, log_prob = sac.sample_action(trainer.policy_network, policy_params, state.obs, rng)
+            return action, log_prob, jnp.zeros(log_prob.shape)
+
+        return act
+    return make_policy_fn(trainer.policy_network, get_distribution(trainer.config.distribution), policy_params, sigma)
+
+
 def evaluate_learned(result, env, num_episodes_per_seed, sample: bool):
     """Episode metrics [seeds, episodes] of the trained policies of one sweep on `env`:
     actions sampled from the policy (as in training) or its deterministic mean."""
-    from htron_jax.distributions import get_distribution
-    from htron_jax.rollout import from_action_fn, make_policy_fn
+    from htron_jax.rollout import from_action_fn
 
     trainer = trainer_for(result.spec, env)
     config = trainer.config
-    dist = get_distribution(config.distribution)
     sigma = jnp.float32(result.spec.sigmas[0])
 
     def one_seed(params, rng):
         policy = params["policy"]
         if sample:
-            act = make_policy_fn(trainer.policy_network, dist, policy, sigma)
+            act = sampling_act(trainer, policy, sigma)
         else:
             act = from_action_fn(lambda obs: trainer.policy_network.apply(policy, obs))
         return evaluation_metrics(env, act, rng, num_episodes_per_seed, trainer.episode_length, config.action_bound)
@@ -190,20 +206,24 @@ def _rate(r, key, interval="ci95"):
 CAPTION = ("Rates: % of all episodes [95 % Wilson interval of the pooled episodes]; \"over seeds\": the 95 % "
            "cluster-bootstrap interval over seeds (whole seeds resampled), the one to read for a learned policy "
            "(zero width when every seed scores the same: then read the Wilson bound). "
-           "Steps and elevation costs: mean ± 95 % t half-width over seeds.")
+           "Steps and elevation costs: mean ± 95 % t half-width over seeds. Every learned row trained on the same "
+           "36,000 env steps per run; gradient steps per run and the training seconds of its program (shared with "
+           "the program's other methods) say what each result cost (experiments/common/budget.py).")
 
 
 def table_markdown(rows):
     lines = [CAPTION, "", "| Scenario | Algorithm | Success rate (%) [95% CI] ↑ | Success, 95% CI over seeds | "
              "Avg. trajectory length (steps) ↓ | Elevation cost (m) ↓ | Elevation cost per m travelled | "
-             "Elevation cost, successful episodes (m) | Success, mean action (%) [95% CI] | Episodes |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "Elevation cost, successful episodes (m) | Success, mean action (%) [95% CI] | Episodes | "
+             "Gradient steps per run | Training s (program) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['scenario']} | {LABELS[r['method']]} | {_rate(r, 'success_rate')} | "
                      f"{_rate(r, 'success_rate', 'cluster95')} | "
                      f"{_pm(r, 'avg_trajectory_length_steps', '.0f')} | {_pm(r, 'elevation_cost_m', '.3f')} | "
                      f"{_pm(r, 'elevation_cost_per_m', '.4f')} | {_pm(r, 'elevation_cost_success_m', '.3f')} | "
-                     f"{_rate(r, 'success_rate_mean_action')} | {r['episodes']} |")
+                     f"{_rate(r, 'success_rate_mean_action')} | {r['episodes']} | "
+                     f"{r['gradient_steps_per_run'] or '-'} | {r['program_train_s'] or '-'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -228,18 +248,20 @@ def table1(quick, jobs=None, preset="literal", backend="c"):
     s = settings(quick)
     rows, counts = [], []
     for scenario in SCENARIOS:
-        env = scenario_env([results[(m, scenario)].spec for m in METHODS])
-        for method in METHODS:
+        env = scenario_env([results[(m, scenario)].spec for m in COMPARED])
+        for method in COMPARED:
             r = results[(method, scenario)]
             if tuple(r.spec.seeds) != tuple(s["seeds"]):
                 raise ValueError(f"table1: {method}/{scenario} trained seeds {r.spec.seeds}, the table's are {s['seeds']}")
             sampled = evaluate_learned(r, env, s["eval_episodes_per_seed"], sample=True)
             mean_act = evaluate_learned(r, env, s["eval_episodes_per_seed"], sample=False)
-            rows.append(table_row(scenario, method, sampled, **rate_cells("success_rate_mean_action",
-                                                                          mean_act["success"] > 0.5)))
+            rows.append(table_row(scenario, method, sampled, gradient_steps_per_run=gradient_steps(r),
+                                  program_train_s=round(r.wall_time_s, 1),
+                                  **rate_cells("success_rate_mean_action", mean_act["success"] > 0.5)))
             counts += per_seed_counts(scenario, method, s["seeds"], sampled, mean_act)
         for name, m in evaluate_planners(env, s["seeds"], s["eval_episodes_per_seed"]).items():
-            rows.append(table_row(scenario, name, m, **{f"success_rate_mean_action{k}": float("nan") for k in (
+            rows.append(table_row(scenario, name, m, gradient_steps_per_run=0, program_train_s=0.0,
+                                  **{f"success_rate_mean_action{k}": float("nan") for k in (
                 "_pct", "_ci95_low_pct", "_ci95_high_pct", "_cluster95_low_pct", "_cluster95_high_pct")}))
             counts += per_seed_counts(scenario, name, s["seeds"], m)
     folder = out_dir("table1", quick, preset, backend)
@@ -264,6 +286,8 @@ def table1(quick, jobs=None, preset="literal", backend="c"):
                                   "all episodes, elevation_cost_per_m = sum ||dz|| / sum xy path length per seed, "
                                   "elevation_cost_success_m over successful episodes; each a mean and 95% t "
                                   "half-width over seeds",
+                "gradient_steps_per_run": "optimizer updates per run (experiments/common/budget.py); "
+                                          "program_train_s: the training seconds of the program the run was in",
                 "columns": "success_rate_pct etc. with actions sampled from the policy (as in training); "
                            "success_rate_mean_action_pct with the deterministic mean action",
                 "end_states": "where each episode ended (experiments/common/outcomes.py): at the goal "

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 
 from experiments.common.backend import DEFAULT_BACKEND
-from experiments.paper.settings import FIGURES, METHODS, checkpoint_dir, run_spec, settings, sigma_for
+from experiments.paper.settings import (FIGURE_METHODS, FIGURES, NOT_IN_THE_PAPER, checkpoint_dir, run_spec,
+                                        settings, sigma_for)
 
 # Relative cost of a scenario's program (measured on 2 cores): the lidar makes obstacles the
-# slowest. Longest first; neither the order nor the split changes a result.
+# slowest. And of a method's runs, in units of one of the paper's methods: SAC's gradient steps
+# (75 per episode, batch 256, 2 x 256 networks) make it the longest. Longest first; neither the
+# order nor the split changes a result.
 _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
+_METHOD_COST = {"sac": 15.0}
 
 
 def default_jobs():
@@ -31,10 +35,17 @@ def parts_of(scenario) -> int:
 
 
 def split_by_method(groups: dict) -> dict:
-    """{(scenario, sigmas, part): specs}: each group's methods cut into parts_of(scenario)
-    contiguous pieces (the first pieces one longer when they do not divide evenly)."""
+    """{(scenario, sigmas, part): specs}: each group's paper methods cut into parts_of(scenario)
+    contiguous pieces (the first pieces one longer when they do not divide evenly); a method that
+    is not the paper's is a piece of its own (part = its name), so adding it moves no other run."""
     out = {}
-    for (scenario, sigmas), specs in groups.items():
+    for (scenario, sigmas), group in groups.items():
+        for spec in group:
+            if spec.method in NOT_IN_THE_PAPER:
+                out[(scenario, sigmas, spec.method)] = [spec]
+        specs = [spec for spec in group if spec.method not in NOT_IN_THE_PAPER]
+        if not specs:
+            continue
         n = min(parts_of(scenario), len(specs))
         size, extra = divmod(len(specs), n)
         start = 0
@@ -55,9 +66,15 @@ def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAU
     return groups
 
 
-def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=None, preset="literal",
+def program_cost(specs) -> float:
+    """A program's relative training time (the longest-first order's key)."""
+    return sum(_SCENARIO_COST.get(s.scenario, 1.0) * _METHOD_COST.get(s.method, 1.0) for s in specs)
+
+
+def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None, preset="literal",
               backend=DEFAULT_BACKEND):
-    """Run (or resume) every (method, scenario) sweep of a figure. Returns {(m, s): SweepResult}.
+    """Run (or resume) every (method, scenario) sweep of a figure (`methods`: the figure's,
+    FIGURE_METHODS). Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 2), each C physics pool then gets
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
@@ -66,6 +83,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
     from experiments.sweeps.cluster import run_programs
 
     scenarios = scenarios or FIGURES[figure][0]
+    methods = tuple(methods or FIGURE_METHODS[figure])
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset, backend)
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that
@@ -80,8 +98,7 @@ def train_all(figure: str, quick: bool, methods=METHODS, scenarios=None, jobs=No
             groups[key] = cover
 
     pieces = split_by_method(groups)
-    cost = {key: _SCENARIO_COST.get(key[0], 1.0) * len(specs) / len(groups[key[:2]]) for key, specs in pieces.items()}
-    programs = {key: pieces[key] for key in sorted(pieces, key=lambda k: -cost[k])}  # stable: longest first
+    programs = {key: pieces[key] for key in sorted(pieces, key=lambda k: -program_cost(pieces[k]))}  # stable
 
     def task(key):
         name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}" + (f" ({key[2]})" if key[2] != "1of1" else "")

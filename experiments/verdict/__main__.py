@@ -22,7 +22,7 @@ import time
 
 from experiments.common.cli import experiment_cli
 
-OUTPUTS = ["differences.csv", "differences.md", "verdict.png"]
+OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv"]
 
 
 parse_args = experiment_cli("python -m experiments.verdict", __doc__, "verdict",
@@ -30,8 +30,9 @@ parse_args = experiment_cli("python -m experiments.verdict", __doc__, "verdict",
                             "train nothing: recompute the tables from the folder's per_seed.csv")
 
 
-def write_tables(folder, rows, check):
-    """differences.csv/.md and verdict.png from the per-seed rows; returns the markdown."""
+def write_tables(folder, rows, check, last):
+    """differences.csv/.md, verdict.png and the user's table (which_method.csv) from the per-seed
+    rows; returns the markdown."""
     from experiments.common.provenance import atomic_write_csv, atomic_write_text
     from experiments.verdict import readout
 
@@ -39,7 +40,9 @@ def write_tables(folder, rows, check):
     for d in diffs:
         d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
     md = readout.markdown(diffs)  # every read-out computed before the first file is written
+    which = readout.which_method_rows(rows, last)
     os.makedirs(folder, exist_ok=True)
+    atomic_write_csv(os.path.join(folder, "which_method.csv"), which)
     atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
     atomic_write_text(os.path.join(folder, "differences.md"), md)
     readout.plot(diffs, os.path.join(folder, "verdict.png"))
@@ -53,8 +56,8 @@ def readout_only(folder):
     t0 = time.time()
     rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
     with open(os.path.join(folder, "manifest.json")) as f:
-        check = json.load(f)["prefix_check"]
-    md = write_tables(folder, rows, check)
+        run = json.load(f)
+    md = write_tables(folder, rows, run["prefix_check"], run["config"]["last_episodes"])
     atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
         config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
                 "protocol": "results/study/protocol.md (amendments 8 and 10)",
@@ -91,7 +94,7 @@ def main(argv=None):
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
-    md = write_tables(folder, rows, check)
+    md = write_tables(folder, rows, check, size["last"])
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"protocol": "results/study/protocol.md (amendments 8 and 10)", "quick": args.quick, "jobs": args.jobs,

@@ -1,9 +1,11 @@
 """The cells of protocol amendment 8, each one joint training program (experiments/sweeps/joint.py).
 
-| cell                   | methods                               | episodes            |
-| fig2/<scenario>        | all six                               | 120                 |
-| reading/<label>        | all six, goal                         | 120                 |
-| budget                 | HTRON, Reinforce, PPO, PPO (Cauchy)   | 1200, read at 120, 360, 1200 |
+| cell                   | methods                                    | episodes            |
+| fig2/<scenario>        | all six and SAC                            | 120                 |
+| reading/<label>        | all six and SAC, goal                      | 120                 |
+| budget                 | HTRON, Reinforce, PPO, PPO (Cauchy), SAC   | 1200, read at 120, 360, 1200 |
+
+SAC joins every cell through amendment 13; it is not one of the paper's methods.
 
 The two readings are the first two, in protocol order, that passed R4 in the current study run
 other than the chosen one (results/study/selection.json): a rule, so no one picks them.
@@ -16,11 +18,11 @@ import json
 import os
 
 from experiments.common.provenance import REPO_ROOT
-from experiments.paper.settings import ALGO_PRESETS, METHODS, run_spec
+from experiments.paper.settings import ALGO_PRESETS, COMPARED, QUICK_ALGO, run_spec
 
 SEEDS = tuple(range(20))  # 0-5 are Fig. 2's reported seeds, 6-19 new (amendment 8)
 SIGMA = 0.25
-BUDGET_METHODS = ("htron", "reinforce", "ppo", "ppo_cauchy")
+BUDGET_METHODS = ("htron", "reinforce", "ppo", "ppo_cauchy", "sac")
 BUDGET_MULTIPLES = (1, 3, 10)  # read from the 10x runs at these multiples of the paper's budget
 PRESET = "calibrated"
 FULL = dict(seeds=SEEDS, updates=120, chunk=10, last=20)
@@ -66,7 +68,7 @@ def reading_env(env_args) -> tuple:
 
 
 def _spec(method, scenario, size, budget=1, env_overrides=None):
-    spec = run_spec(method, scenario, SIGMA, False, PRESET, budget)
+    spec = run_spec(method, scenario, SIGMA, size is QUICK, PRESET, budget)
     spec = dataclasses.replace(spec, seeds=size["seeds"], num_updates=budget * size["updates"],
                                chunk_updates=budget * size["chunk"])
     if env_overrides is not None:  # another reading: its env on the literal one, the tuned learning rates kept
@@ -83,20 +85,20 @@ def make_cells(quick: bool, selection: dict = None) -> list:
         with open(os.path.join(REPO_ROOT, SELECTION)) as f:  # the committed study's, from any working directory
             selection = json.load(f)
     one = (("1x", size["updates"]),)
-    cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in METHODS), one)
+    cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in COMPARED), one)
              for sc in ("goal", "obstacles", "terrain")]
     env_args = {label: env for label, env, _, _ in READINGS}
     for label in other_readings(selection, [r[0] for r in READINGS]):
         env = reading_env(env_args[label])
         cells.append(Cell(f"reading/{label}", label, "goal",
-                          tuple(_spec(m, "goal", size, env_overrides=env) for m in METHODS), one))
+                          tuple(_spec(m, "goal", size, env_overrides=env) for m in COMPARED), one))
     top = BUDGET_MULTIPLES[-1]
     cells.append(Cell("budget", selection["reading"], "goal",
                       tuple(_spec(m, "goal", size, budget=top) for m in BUDGET_METHODS),
                       tuple((f"{k}x", k * size["updates"]) for k in BUDGET_MULTIPLES)))
     for cell in cells:  # every method keeps its tuned learning rate (amendment 8)
         for spec in cell.specs:
-            want = ALGO_PRESETS[PRESET].get(spec.method, {})
+            want = {**ALGO_PRESETS[PRESET].get(spec.method, {}), **(QUICK_ALGO.get(spec.method, {}) if quick else {})}
             if dict(spec.algo_overrides) != want:
                 raise AssertionError(f"{cell.name}/{spec.method}: algo_overrides {spec.algo_overrides} != {want}")
     return cells

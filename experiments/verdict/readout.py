@@ -4,8 +4,8 @@ the differences.
 Per seed: the mean return and the goal-reaching fraction (`success`) of the LAST episodes
 before each read. Per (cell, read): (a) HTRON minus the best Gaussian baseline (of Reinforce,
 PPO and TRPO, the one with the highest mean return on the held-out tuning seeds, so the
-baseline is not picked on the seeds it is compared on) and (b) HTRON minus Reinforce, each the
-difference of seed means with a 95 % Welch interval, the smallest difference the seeds resolve
+baseline is not picked on the seeds it is compared on), (b) HTRON minus Reinforce and (c), where
+the cell trained it, HTRON minus SAC (amendment 13), each the difference of seed means with a 95 % Welch interval, the smallest difference the seeds resolve
 (80 % power, two-sided 5 %), the Welch p-value and its Holm adjustment over every read-out.
 """
 
@@ -97,7 +97,9 @@ def differences(rows, ranking) -> list:
         if "htron" not in by:
             raise ValueError(f"differences: cell {cell} read {read} has no HTRON rows")
         best, same_seed = best_gaussian(group, ranking), best_gaussian(group)
-        for comparison, other in (("htron - best gaussian", best), ("htron - reinforce", "reinforce")):
+        others = [("htron - best gaussian", best), ("htron - reinforce", "reinforce")]
+        others += [("htron - sac", "sac")] if "sac" in by else []
+        for comparison, other in others:
             for key, name in METRICS:
                 a = [r[key] for r in by["htron"]]
                 b = [r[key] for r in by[other]]
@@ -110,6 +112,16 @@ def differences(rows, ranking) -> list:
     for d, p in zip(out, holm([d["p_value"] for d in out])):
         d.update(holm_p=float(p), holm_rejects=bool(p <= ALPHA), family_size=len(out))
     return out
+
+
+def which_method_rows(rows, last: int = LAST) -> list:
+    """The user's table (amendment 13) from the per-seed rows: per scene, the best method of its
+    Fig. 2 cell at 1x, and of the budget cell at 10x (goal reaching, the only scene run at 10x)."""
+    from experiments.common.which_method import which_method
+
+    picked = [dict(r, budget="1x") for r in rows if r["cell"].startswith("fig2/")]
+    picked += [dict(r, budget="10x") for r in rows if r["cell"] == "budget" and r["read"] == "10x"]
+    return which_method(picked, last)
 
 
 def load_per_seed(path: str) -> list:
@@ -174,7 +186,7 @@ def plot(diffs, path):
         for y, key in enumerate(labels):
             d = next(x for x in diffs if (x["cell"], x["read"], x["comparison"], x["baseline"]) == key
                      and x["metric"] == metric)
-            color = "tab:red" if d["comparison"] == "htron - reinforce" else "tab:blue"
+            color = {"htron - reinforce": "tab:red", "htron - sac": "tab:cyan"}.get(d["comparison"], "tab:blue")
             ax.errorbar(scale * d["diff"], y, xerr=[[scale * (d["diff"] - d["low"])], [scale * (d["high"] - d["diff"])]],
                         fmt="o", color=color, capsize=3)
         ax.axvline(0, color="black", lw=0.8)
@@ -186,7 +198,7 @@ def plot(diffs, path):
     axes[0].invert_yaxis()
     n = max(d["n_htron"] for d in diffs)
     fig.suptitle(f"The verdict at {n} seeds: HTRON minus the best Gaussian baseline (blue; chosen on held-out "
-                 "seeds) and minus Reinforce (red), differences of seed means, 95 % Welch intervals", fontsize=10)
+                 "seeds), minus Reinforce (red) and minus SAC (cyan), differences of seed means, 95 % Welch intervals", fontsize=10)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
