@@ -29,11 +29,10 @@ def test_config_fields_change_the_count():
     assert gradient_steps(result("trpo", value_steps=4)) == 120 * 5
 
 
-def test_sac_reads_its_counter_and_runs_must_agree():
+def test_sac_reads_its_counter_and_averages_its_runs():
     # 120 updates of 300 steps, 75 gradient steps per update from the 7th (2,000 transitions buffered)
     counts = np.cumsum(np.where(np.arange(120) >= 6, 75, 0))
     per_run = np.broadcast_to(counts, (2, 1, 120))
     assert gradient_steps(result("sac", metrics={GRAD_STEPS_KEY: per_run})) == 114 * 75
-    bad = np.stack([counts, counts - 75]).reshape(2, 1, 120)
-    with pytest.raises(ValueError, match="runs took different counts"):
-        gradient_steps(result("sac", metrics={GRAD_STEPS_KEY: bad}))
+    later = np.stack([counts, np.maximum(counts - 150, 0)]).reshape(2, 1, 120)  # one seed filled its buffer later
+    assert gradient_steps(result("sac", metrics={GRAD_STEPS_KEY: later})) == 114 * 75 - 75

@@ -80,8 +80,11 @@ def test_calibrated_preset_is_what_the_study_selected():
     with open(os.path.join("results", "study", "tuning.json")) as f:
         tuned = json.load(f)
     assert tuned["reading"] == selection["reading"]
-    for method in paper.METHODS:
+    with open(os.path.join("results", "study", "tuning_added.json")) as f:  # SAC: amendment 13's tuning
+        added = json.load(f)
+    assert added["reading"] == selection["reading"] and set(added["methods"]) == set(paper.NOT_IN_THE_PAPER)
+    for method in paper.COMPARED:
         fields = grid.field_types(make_config(method))
         algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
-        expected = {**algo, "learning_rate": tuned["methods"][method]["learning_rate"]}
-        assert paper.ALGO_PRESETS["calibrated"][method] == expected, method
+        kept = (added if method in paper.NOT_IN_THE_PAPER else tuned)["methods"][method]["learning_rate"]
+        assert paper.ALGO_PRESETS["calibrated"][method] == {**algo, "learning_rate": kept}, method

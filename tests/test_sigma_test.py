@@ -70,3 +70,17 @@ def test_specs_are_the_figures_goal_runs_at_the_four_sigmas_with_tuned_learning_
         fig2 = run_spec(s.method, "goal", 0.25, False, "calibrated")
         assert s.sigmas == readout.SIGMAS and s.seeds == FULL["seeds"] and s.num_updates == 120
         assert s.env_overrides == fig2.env_overrides and dict(s.algo_overrides) == ALGO_PRESETS["calibrated"][s.method]
+
+
+def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
+    import os
+    import shutil
+
+    from experiments.sigma_test.__main__ import main
+
+    committed = os.path.join("results", "sigma")
+    shutil.copy(os.path.join(committed, "per_seed.csv"), tmp_path / "per_seed.csv")
+    main(["--readout-only", "--out", str(tmp_path)])
+    for name in ("differences.csv", "differences.md", "decision.json"):
+        with open(os.path.join(committed, name)) as a, open(tmp_path / name) as b:
+            assert a.read() == b.read(), name

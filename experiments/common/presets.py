@@ -3,7 +3,8 @@ entry point that takes `--preset` (make reproduce-*, the sweep CLI) means the sa
 
 calibrated: the chosen learning reading ("forward + random layouts", results/study/selection.md)
 has no algorithm fields, so the half is each method's learning rate from the study's tuning
-(lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105; results/study/tuning.md).
+(lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105; results/study/tuning.md, and for
+SAC results/study/tuning_added.md).
 tests/test_presets.py checks both halves against results/study/.
 """
 
@@ -12,7 +13,8 @@ from __future__ import annotations
 import envs
 
 _TUNED_LR = {"htron": 0.0003333, "reinforce": 0.0003333, "ppo": 0.0009, "trpo": 0.001, "ppo_cauchy": 0.0003,
-             "trpo_cauchy": 0.0003333}
+             "trpo_cauchy": 0.0003333,
+             "sac": 0.0003}  # the same rule on the same seeds (amendment 13; results/study/tuning_added.md)
 ALGO_PRESETS = {
     "literal": {},
     "calibrated": {m: {"learning_rate": lr} for m, lr in _TUNED_LR.items()},

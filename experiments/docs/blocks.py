@@ -28,8 +28,16 @@ def budget(path):
                  note="Goal reaching with 1,200 training episodes (10x the paper's); " + FINAL_NOTE[0].lower() + FINAL_NOTE[1:])
 
 
-def table1(path):
-    """Table 1 (navigation metrics of the final policies and the planners)."""
+COST_COLUMNS = (("gradient steps per run", "{gradient_steps_per_run}"),
+                ("training s (its program)", "{program_train_s:.0f}"))
+COST_NOTE = (" Every learned row trained on 36,000 env steps per run; gradient steps per run (optimizer updates, "
+             "experiments/common/budget.py; SAC's: the mean over seeds) and the training seconds of the program the "
+             "run was in (shared with that program's other methods) say what each result cost.")
+
+
+def table1(path, with_cost=True):
+    """Table 1 (navigation metrics of the final policies and the planners); `with_cost`: what
+    each row's training cost, for a table made since Table 1 records it."""
     return Table(path, columns=(
         ("scenario", "{scenario}"), ("method", "{method!l}"),
         ("success % [Wilson] [seed bootstrap]", "{success_rate_pct:.1f} [{success_rate_ci95_low_pct:.1f}, {success_rate_ci95_high_pct:.1f}] "
@@ -37,12 +45,12 @@ def table1(path):
         ("steps to goal (seeds)", "{avg_trajectory_length_steps:.0f} ± {avg_trajectory_length_steps_ci95:.0f} ({avg_trajectory_length_steps_seeds})"),
         ("elevation cost m", "{elevation_cost_m:.3f} ± {elevation_cost_m_ci95:.3f}"),
         ("elevation cost per m", "{elevation_cost_per_m:.4f} ± {elevation_cost_per_m_ci95:.4f}"),
-        ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")),
+        ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")) + (COST_COLUMNS if with_cost else ()),
         note="102 evaluation episodes per row (6 seeds x 17), the same episodes for every row. Success: 95 % Wilson "
              "interval of the pooled episodes, then a 95 % bootstrap over whole seeds (10,000 resamples), which allows for "
              "episodes of one policy being alike; read the second for a learned policy (zero width where every seed "
              "scores the same). Other rates: Wilson; steps and costs: mean over seeds ± 95 % t half-width; per-seed "
-             "counts in the folder's per_seed.csv.")
+             "counts in the folder's per_seed.csv." + (COST_NOTE if with_cost else ""))
 
 
 def end_states(path):
@@ -73,7 +81,7 @@ def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("HTRON
                  note=VERDICT_NOTE)
 
 
-WHICH_RATE = "{%s_goal_rate:.1P} % [{%s_goal_low:.1P}, {%s_goal_high:.1P}]"
+WHICH_RATE = "{%s_goal_rate:.1P} %% [{%s_goal_low:.1P}, {%s_goal_high:.1P}]"
 
 
 def which_method(path, seeds):
@@ -144,7 +152,7 @@ BLOCKS = {
     "budget-calibrated": budget("results/calibrated/budget/summary.csv"),
     "budget-literal": budget("results/budget/summary.csv"),
     "table1-calibrated": table1("results/calibrated/table1/table1.csv"),
-    "table1-literal": table1("results/table1/table1.csv"),
+    "table1-literal": table1("results/table1/table1.csv", with_cost=False),
     "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
     "endstates-literal": end_states("results/table1/table1.csv"),
     "verdict": verdict(),

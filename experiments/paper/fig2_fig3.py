@@ -12,8 +12,8 @@ import time
 import numpy as np
 
 from experiments.common.budget import gradient_steps
-from experiments.paper.settings import (COLORS, LABELS, SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings,
-                                        sigma_for)
+from experiments.paper.settings import (COLORS, LABELS, LEARNS_ITS_SCALE, SCENARIO_TITLES, SCENARIOS, env_config,
+                                        out_dir, settings, sigma_for)
 from experiments.common.stats import mean_ci95, smooth
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
@@ -68,7 +68,7 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
             ret = per_episode(r, "return")  # [seeds, episodes]
             mean, half = mean_ci95(smooth(ret, window))
             ep = np.arange(1, ret.shape[1] + 1)
-            label = f"{LABELS[method]} (σ={r.spec.sigmas[0]:g})"
+            label = f"{LABELS[method]} (σ={'learned' if method in LEARNS_ITS_SCALE else f'{r.spec.sigmas[0]:g}'})"
             lw = 2.4 if method == "htron" else 1.4
             ax.plot(ep, mean, color=COLORS[method], lw=lw, label=label)
             ax.fill_between(ep, mean - half, mean + half, color=COLORS[method], alpha=0.15, lw=0)
@@ -95,7 +95,8 @@ def summary_rows(results, last=20):
         ret, succ = per_episode(r, "return"), per_episode(r, "success")
         tail = ret[:, -last:].mean(1)
         m, h = mean_ci95(tail[:, None])
-        rows.append(dict(scenario=scenario, method=method, sigma=r.spec.sigmas[0],
+        rows.append(dict(scenario=scenario, method=method,
+                         sigma="learned" if method in LEARNS_ITS_SCALE else r.spec.sigmas[0],
                          final_return_mean=float(m[0]), final_return_ci95=float(h[0]),
                          final_success_rate=float(succ[:, -last:].mean()),
                          env_steps_per_run=int(round(per_episode(r, "length").sum(1).mean())),  # mean over seeds

@@ -20,6 +20,7 @@ from htron_jax.train import make_config, make_trainer
 NOT_IN_THE_PAPER = ("sac",)
 METHODS = tuple(m for m in _METHOD_CONFIGS if m not in NOT_IN_THE_PAPER)  # the paper's six
 COMPARED = METHODS + NOT_IN_THE_PAPER  # Fig. 2, Table 1 and the verdict: the six and SAC (amendment 13)
+LEARNS_ITS_SCALE = ("sac",)  # its policy scale is learned: a sweep's sigma is accepted and ignored
 SCENARIOS = tuple(envs.SCENARIOS)
 PLANNERS = ("dwa", "ego_graph")
 GAUSSIAN = tuple(m for m in METHODS if make_config(m).distribution == "gaussian")  # Fig. 3's sigma 0.5

@@ -1,10 +1,13 @@
-"""CLI of the sigma test: `python -m experiments.sigma_test [--quick] [--jobs N]` (make reproduce-sigma).
+"""CLI of the sigma test: `python -m experiments.sigma_test [--quick] [--jobs N] [--readout-only]`
+(make reproduce-sigma).
 
 Trains HTRON, Reinforce and PPO on the goal scene (calibrated preset, tuned learning rates), seeds
 0-19, sigma in {0.02, 0.05, 0.1, 0.25} (vmapped in each method's sweep), 120 episodes, as ONE joint
 program checkpointed under results/checkpoints (rerun to resume). Writes per_seed.csv,
 differences.csv, differences.md, decision.json, sigma.png and manifest.json to results/sigma/
 (results/quick/sigma/ with --quick, a smoke test, not evidence). The rule: protocol amendment 13.
+--readout-only trains nothing: it recomputes the tables, the decision and the plot from the
+folder's per_seed.csv and records that in readout_manifest.json.
 """
 
 from __future__ import annotations
@@ -23,7 +26,40 @@ PRESET = "calibrated"
 OUTPUTS = ["per_seed.csv", "differences.csv", "differences.md", "decision.json", "sigma.png"]
 
 parse_args = experiment_cli("python -m experiments.sigma_test", __doc__, "sigma",
-                            "2 seeds, 4 episodes: a smoke test")
+                            "2 seeds, 4 episodes: a smoke test",
+                            "train nothing: recompute the tables from the folder's per_seed.csv")
+
+
+def write_readout(folder, rows):
+    """differences.csv/.md, decision.json and sigma.png from per-seed rows; returns the markdown."""
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text
+    from experiments.sigma_test import readout
+
+    diffs = readout.differences(rows)
+    verdict = readout.decision(diffs)
+    md = readout.markdown(diffs, verdict)  # every read-out computed before the first file is written
+    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
+    atomic_write_text(os.path.join(folder, "differences.md"), md)
+    atomic_write_json(os.path.join(folder, "decision.json"), verdict)
+    readout.plot(rows, os.path.join(folder, "sigma.png"))
+    return md
+
+
+def readout_only(folder):
+    from experiments.common.provenance import atomic_write_json, device_description, manifest
+    from experiments.common.rows import load_rows
+    from experiments.sigma_test import readout
+
+    t0 = time.time()
+    rows = load_rows(os.path.join(folder, "per_seed.csv"), readout.PER_SEED_TYPES)
+    md = write_readout(folder, rows)
+    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
+        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
+                "protocol": "results/study/protocol.md (amendment 13, the sigma test)",
+                "inputs": [os.path.join(folder, "per_seed.csv")]},
+        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
+        device=device_description(with_jax=False), outputs=OUTPUTS[1:]))
+    print(md)
 
 
 def make_specs(quick: bool, backend: str = "c") -> tuple:
@@ -45,7 +81,10 @@ def make_specs(quick: bool, backend: str = "c") -> tuple:
 def main(argv=None):
     args = parse_args(argv)
     from experiments.common.cli import output_folder
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+
+    if args.readout_only:
+        return readout_only(output_folder(args, "sigma"))
+    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
     from experiments.paper.settings import checkpoint_dir
     from experiments.sigma_test import readout
     from experiments.sweeps.programs import run_joint_programs
@@ -55,14 +94,8 @@ def main(argv=None):
     specs = make_specs(args.quick, args.backend)
     results = run_joint_programs({"sigma": specs}, checkpoint_dir(), args.jobs)["sigma"]
     rows = readout.per_seed_rows(results, size["last"])
-    diffs = readout.differences(rows)
-    verdict = readout.decision(diffs)
-    md = readout.markdown(diffs, verdict)  # every read-out computed before the first file is written
+    md = write_readout(folder, rows)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
-    atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
-    atomic_write_text(os.path.join(folder, "differences.md"), md)
-    atomic_write_json(os.path.join(folder, "decision.json"), verdict)
-    readout.plot(rows, os.path.join(folder, "sigma.png"))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"protocol": "results/study/protocol.md (amendment 13, the sigma test)", "quick": args.quick,
                 "jobs": args.jobs, "backend": args.backend, "preset": PRESET, "scenario": "goal",

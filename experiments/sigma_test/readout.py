@@ -21,6 +21,9 @@ METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
 DECISION_P = 0.05
 
 
+PER_SEED_TYPES = dict(sigma=float, seed=int, final_return=float, goal_fraction=float)
+
+
 def per_seed_rows(results, last: int) -> list:
     """One row per (sigma, method, seed): the mean of each run's `last` training episodes."""
     rows = []
@@ -116,6 +119,8 @@ def plot(rows, path):
             half = np.array([scale * s[1] for s in stats])
             ax.errorbar(sigmas, mean, yerr=half, marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
         ax.set_xscale("log")
+        ax.set_xticks(sigmas, [f"{x:g}" for x in sigmas])
+        ax.minorticks_off()
         ax.set_xlabel("policy scale sigma")
         ax.set_ylabel(f"last-20 {name}" + (" (%)" if scale == 100 else ""))
         ax.grid(alpha=0.3)
