@@ -132,6 +132,8 @@ REPRODUCE_RUNS = (  # (make target, manifest): the wall times of `make reproduce
     ("make reproduce-mechanism", "results/mechanism/mechanism.json"),
     ("make reproduce-ablation", "results/ablation/manifest.json"),
     ("make reproduce-verdict", "results/verdict/manifest.json"),
+    ("make reproduce-sigma", "results/sigma/manifest.json"),
+    ("make study-tune-added", "results/study/manifest_tuning_added.json"),
     ("make study", "results/study/manifest_all.json"),
 )
 BENCH_RUNS = (
@@ -204,6 +206,13 @@ BLOCKS = {
     "study-tuning": Table("results/study/tuning.json", rows="methods", columns=(
         ("method", "{key!l}"), ("kept learning rate", "{learning_rate}")),
         note="Each method trained at {1/3, 1, 3} x its default learning rate on study seeds 100-105; the rule keeps the highest last-20 goal rate (ties: return)."),
+    "study-tuning-added": Table("results/study/tuning_added.json", rows="methods", columns=(
+        ("method", "{key!l}"), ("kept learning rate", "{learning_rate}"),
+        ("last-20 goal rate at 1e-4 / 3e-4 / 9e-4", "{by_learning_rate.0.0001.0:.1P} / {by_learning_rate.0.0003.0:.1P} / "
+                                                    "{by_learning_rate.0.0009.0:.1P} %"),
+        ("last-20 return at 1e-4 / 3e-4 / 9e-4", "{by_learning_rate.0.0001.1:.0f} / {by_learning_rate.0.0003.1:.0f} / "
+                                                 "{by_learning_rate.0.0009.1:.0f}")),
+        note="Goal reaching in the chosen reading, 120 episodes, study seeds 100-105, means over seeds; the same rule as above."),
     "brax-compare": Table("results/compare_brax_ppo/results.csv", columns=(
         ("trainer", "{method}"), ("env steps", "{env_steps}"), ("eval return", "{eval_return_mean:.0f}")),
         note="Brax's `inverted_pendulum`, one seed, deterministic evaluation over 16 episodes of 1,000 steps (at most 1,000)."),

@@ -112,7 +112,8 @@ def table_rows(table: Table) -> list:
         rows = [dict(_load(path), key=key, _dir=os.path.dirname(path) + "/") for key, path in table.source]
         for row in rows:  # did the run load or resume training checkpoints? (unknown where not recorded)
             resumed = row.get("resumed_updates")
-            row["_resumed"] = None if resumed is None else any(v > 0 for v in resumed.values())
+            counts = resumed.values() if isinstance(resumed, dict) else [resumed]  # per run, or one program's
+            row["_resumed"] = None if resumed is None else any(v > 0 for v in counts)
             row["_compile"] = "portable" if PORTABLE_XLA_FLAG in str(row.get("xla_flags", "")).split() else "native"
     else:
         data = _load(table.source)
