@@ -190,3 +190,16 @@ def test_a_cell_with_sac_adds_htron_minus_sac_to_the_family():
     assert sac["return"]["baseline"] == "sac" and sac["return"]["diff"] == pytest.approx(2.0 - 32.0)
     assert {d["family_size"] for d in diffs} == {6}
     assert "htron - sac" in readout.markdown(diffs)
+
+
+def test_sac_trains_in_a_program_of_its_own_per_cell_and_results_come_back_in_cell_order():
+    with open(c.SELECTION) as f:
+        cells = c.make_cells(False, json.load(f))
+    programs = c.programs_of(cells)
+    assert len(programs) == 2 * len(cells)
+    for cell in cells:
+        assert [s.method for s in programs[cell.name]] == [s.method for s in cell.specs if s.method != "sac"]
+        assert [s.method for s in programs[f"{cell.name} (sac)"]] == ["sac"]
+    by_program = {name: [SimpleNamespace(spec=s) for s in reversed(specs)] for name, specs in programs.items()}
+    results = c.cell_results(cells, by_program)
+    assert all([r.spec for r in results[cell.name]] == list(cell.specs) for cell in cells)

@@ -90,7 +90,8 @@ def main(argv=None):
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
     size = c.QUICK if args.quick else c.FULL
-    results = run_joint_programs({cell.name: cell.specs for cell in cells}, checkpoint_dir(), args.jobs)
+    by_program = run_joint_programs(c.programs_of(cells), checkpoint_dir(), args.jobs)
+    results = c.cell_results(cells, by_program)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
@@ -105,8 +106,8 @@ def main(argv=None):
                                       "algo_overrides": {s.method: dict(s.algo_overrides) for s in cell.specs}}
                           for cell in cells}},
         seeds=size["seeds"], wall_time_s=time.time() - t0, prefix_check=check,
-        train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in results.items()},
-        resumed_updates={name: r[0].resumed_from for name, r in results.items()},
+        train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in by_program.items()},
+        resumed_updates={name: r[0].resumed_from for name, r in by_program.items()},
         outputs=["per_seed.csv", *OUTPUTS]))
     print(md)
     if not check["identical"]:

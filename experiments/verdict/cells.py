@@ -42,6 +42,24 @@ class Cell:
     reads: tuple
 
 
+def programs_of(cells) -> dict:
+    """{program name: specs}: each cell's paper methods as one joint program, and each method
+    that is not the paper's (SAC) as a program of its own, so adding it moves no other run."""
+    from experiments.paper.settings import NOT_IN_THE_PAPER
+
+    programs = {}
+    for cell in cells:
+        programs[cell.name] = [s for s in cell.specs if s.method not in NOT_IN_THE_PAPER]
+        programs.update({f"{cell.name} ({s.method})": [s] for s in cell.specs if s.method in NOT_IN_THE_PAPER})
+    return programs
+
+
+def cell_results(cells, by_program: dict) -> dict:
+    """{cell name: [SweepResult in the cell's spec order]} from programs_of's results."""
+    by_key = {r.spec.key(): r for results in by_program.values() for r in results}
+    return {cell.name: [by_key[s.key()] for s in cell.specs] for cell in cells}
+
+
 def other_readings(selection: dict, protocol_order, n: int = 2) -> list:
     """The first `n` readings, in protocol order, that passed R4, other than the chosen one."""
     r4, chosen = selection["r4"], selection["reading"]
