@@ -32,8 +32,8 @@ parse_args = experiment_cli("python -m experiments.ablation", __doc__, "ablation
 
 def readout_only(folder):
     from experiments.ablation import readout
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, device_description
-    from experiments.common.provenance import manifest
+    from experiments.common.cli import write_readout_manifest
+    from experiments.common.provenance import atomic_write_csv, atomic_write_text
 
     t0 = time.time()
     rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
@@ -41,12 +41,8 @@ def readout_only(folder):
     md = readout.markdown(table)
     atomic_write_csv(os.path.join(folder, "summary.csv"), table)
     atomic_write_text(os.path.join(folder, "summary.md"), md)
-    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
-        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
-                "what": "ablation, not the paper's method", "protocol": "results/study/protocol.md (amendments 9 and 10)",
-                "inputs": [os.path.join(folder, "per_seed.csv")]},
-        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
-        device=device_description(with_jax=False), outputs=["summary.csv", "summary.md"]))
+    write_readout_manifest(folder, "results/study/protocol.md (amendments 9 and 10)", [os.path.join(folder, "per_seed.csv")],
+                           rows, t0, ["summary.csv", "summary.md"], what="ablation, not the paper's method")
     print(md)
 
 

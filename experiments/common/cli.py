@@ -59,6 +59,20 @@ def compile_for_a_smoke_test() -> str:
     return os.environ["XLA_FLAGS"]
 
 
+def write_readout_manifest(folder, protocol: str, inputs, rows, t0: float, outputs, **config):
+    """readout_manifest.json of a --readout-only run: it trained nothing and re-read `inputs`
+    (the per-seed rows `rows`, from per_seed.csv; their training run is the folder's manifest.json)."""
+    import time
+
+    from experiments.common.provenance import atomic_write_json, device_description, manifest
+
+    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
+        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
+                **config, "protocol": protocol, "inputs": list(inputs)},
+        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
+        device=device_description(with_jax=False), outputs=list(outputs)))
+
+
 def output_folder(args, target: str) -> str:
     """--out, else results/[quick/]<target>, under results/[quick/]<backend>/ off the C engine."""
     from experiments.common.backend import DEFAULT_BACKEND, backend_folder

@@ -46,19 +46,15 @@ def write_readout(folder, rows):
 
 
 def readout_only(folder):
-    from experiments.common.provenance import atomic_write_json, device_description, manifest
+    from experiments.common.cli import write_readout_manifest
     from experiments.common.rows import load_rows
     from experiments.sigma_test import readout
 
     t0 = time.time()
     rows = load_rows(os.path.join(folder, "per_seed.csv"), readout.PER_SEED_TYPES)
     md = write_readout(folder, rows)
-    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
-        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
-                "protocol": "results/study/protocol.md (amendment 13, the sigma test)",
-                "inputs": [os.path.join(folder, "per_seed.csv")]},
-        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
-        device=device_description(with_jax=False), outputs=OUTPUTS[1:]))
+    write_readout_manifest(folder, "results/study/protocol.md (amendment 13, the sigma test)",
+                           [os.path.join(folder, "per_seed.csv")], rows, t0, OUTPUTS[1:])
     print(md)
 
 

@@ -50,7 +50,7 @@ def write_tables(folder, rows, check, last):
 
 
 def readout_only(folder):
-    from experiments.common.provenance import atomic_write_json, device_description, manifest
+    from experiments.common.cli import write_readout_manifest
     from experiments.verdict import readout
 
     t0 = time.time()
@@ -58,13 +58,9 @@ def readout_only(folder):
     with open(os.path.join(folder, "manifest.json")) as f:
         run = json.load(f)
     md = write_tables(folder, rows, run["prefix_check"], run["config"]["last_episodes"])
-    atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
-        config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
-                "protocol": "results/study/protocol.md (amendments 8 and 10)",
-                "inputs": [os.path.join(folder, "per_seed.csv"), os.path.join(folder, "manifest.json"), readout.TUNING],
-                "best_gaussian_ranking": list(readout.load_ranking())},
-        seeds=sorted({r["seed"] for r in rows}), wall_time_s=time.time() - t0,
-        device=device_description(with_jax=False), outputs=OUTPUTS))
+    write_readout_manifest(folder, "results/study/protocol.md (amendments 8 and 10)",
+                           [os.path.join(folder, "per_seed.csv"), os.path.join(folder, "manifest.json"), readout.TUNING],
+                           rows, t0, OUTPUTS, best_gaussian_ranking=list(readout.load_ranking()))
     print(md)
 
 
