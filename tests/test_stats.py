@@ -223,14 +223,16 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
     from types import SimpleNamespace
 
     from experiments.paper import table1 as t1
-    from experiments.paper.settings import METHODS, PLANNERS, SCENARIOS, settings
+    from experiments.paper.settings import COMPARED, PLANNERS, SCENARIOS, settings
 
     seeds = tuple(settings(True)["seeds"])
     metrics = {k: np.tile(v[:1], (len(seeds), 1)) for k, v in EPISODES.items()}
     metrics["success"] = np.zeros((len(seeds), 2))
     metrics["success"][0] = 1.0  # only the first seed succeeds: clustered outcomes
-    results = {(m, sc): SimpleNamespace(spec=SimpleNamespace(seeds=seeds)) for m in METHODS for sc in SCENARIOS}
+    results = {(m, sc): SimpleNamespace(spec=SimpleNamespace(seeds=seeds), wall_time_s=1.0)
+               for m in COMPARED for sc in SCENARIOS}
     monkeypatch.setattr(t1, "train_all", lambda *a, **k: results)
+    monkeypatch.setattr(t1, "gradient_steps", lambda r: 120)
     monkeypatch.setattr(t1, "scenario_env", lambda specs: None)
     monkeypatch.setattr(t1, "evaluate_learned", lambda r, env, n, sample: metrics)
     monkeypatch.setattr(t1, "evaluate_planners", lambda env, s, n: {p: metrics for p in PLANNERS})

@@ -87,10 +87,10 @@ def test_the_default_preset_is_the_reproductions_with_both_halves():
 
     grid = sweep.parse_grid(sweep.parser().parse_args([]))
     assert grid.preset == paper.DEFAULT_PRESET == "calibrated"
-    for cell in cells_of(["--methods", *paper.METHODS, "--scenarios", *paper.SCENARIOS]):
+    for cell in cells_of(["--methods", *paper.COMPARED, "--scenarios", *paper.SCENARIOS]):
         fig2 = paper.run_spec(cell.spec.method, cell.spec.scenario, 0.25, quick=False, preset=paper.DEFAULT_PRESET)
         assert cell.spec.as_dict() == fig2.as_dict() and cell.spec.key() == fig2.key(), cell.label
-    assert {c.spec.method: dict(c.spec.algo_overrides) for c in cells_of(["--methods", *paper.METHODS])} == \
+    assert {c.spec.method: dict(c.spec.algo_overrides) for c in cells_of(["--methods", *paper.COMPARED])} == \
         paper.ALGO_PRESETS["calibrated"]
 
 

@@ -14,19 +14,6 @@ import numpy as np
 from experiments.common.stats import cluster_bootstrap_rate
 
 
-def seed_rows(results, last: int, **labels) -> list:
-    """Per (method, seed) of SweepResults: last-`last` goal fraction and return, plus `labels`."""
-    from experiments.sweeps.runner import per_episode
-
-    rows = []
-    for r in results:
-        ret, goal = per_episode(r, "return"), per_episode(r, "success")
-        for i, seed in enumerate(r.spec.seeds):
-            rows.append(dict(labels, method=r.spec.method, seed=int(seed), final_return=float(ret[i, -last:].mean()),
-                             goal_fraction=float(goal[i, -last:].mean())))
-    return rows
-
-
 def _rate(rows, last):
     """Pooled goal rate of rows (one per seed, `last` episodes each) and its seed-bootstrap interval."""
     hits = np.array([round(r["goal_fraction"] * last) for r in rows], float)
@@ -36,7 +23,7 @@ def _rate(rows, last):
 
 
 def which_method(rows, last: int, keys=("scenario", "budget")) -> list:
-    """One row per `keys` value of `rows` (per-seed rows as seed_rows gives): the best method by
+    """One row per `keys` value of `rows` (per-seed rows: method, seed, goal_fraction, final_return): the best method by
     the rule above, its goal rate [95 % interval] and mean return, and HTRON's."""
     groups = {}
     for row in rows:

@@ -149,11 +149,18 @@ RUN_COLUMNS = (("command", "`{key}`"), ("wall time s", "{wall_time_s:.0f}"),
 BLOCKS = {
     "fig2-calibrated": curves("results/calibrated/fig2/summary.csv"),
     "fig2-literal": curves("results/fig2/summary.csv"),
+    "fig2-cost-calibrated": Table("results/calibrated/fig2/summary.csv", columns=(("method", "{method!l}"),),
+                                  pivot=("scenario", tuple((sc, f"{title}: gradient steps / program s") for sc, title in SCENES),
+                                         "{gradient_steps_per_run} / {joint_program_train_s:.0f}"),
+                                  note="Per run of 120 episodes x 300 steps: gradient steps (optimizer updates, "
+                                       "experiments/common/budget.py; SAC's: the mean over seeds) / the training "
+                                       "seconds of the program it ran in, shared with that program's other methods "
+                                       "(2 programs at a time on 2 cores)."),
     "fig3-calibrated": curves("results/calibrated/fig3/summary.csv"),
     "fig3-literal": curves("results/fig3/summary.csv"),
     "budget-calibrated": budget("results/calibrated/budget/summary.csv"),
     "budget-literal": budget("results/budget/summary.csv"),
-    "table1-calibrated": table1("results/calibrated/table1/table1.csv"),
+    "table1-calibrated": table1("results/calibrated/table1/table1.csv", with_cost=False),
     "table1-literal": table1("results/table1/table1.csv", with_cost=False),
     "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
     "endstates-literal": end_states("results/table1/table1.csv"),

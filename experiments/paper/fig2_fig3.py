@@ -105,6 +105,17 @@ def summary_rows(results, last=20):
     return rows
 
 
+def seed_rows(results, last: int, **labels) -> list:
+    """Per (method, seed) of SweepResults: last-`last` goal fraction and return, plus `labels`."""
+    rows = []
+    for r in results:
+        ret, goal = per_episode(r, "return"), per_episode(r, "success")
+        for i, seed in enumerate(r.spec.seeds):
+            rows.append(dict(labels, method=r.spec.method, seed=int(seed), final_return=float(ret[i, -last:].mean()),
+                             goal_fraction=float(goal[i, -last:].mean())))
+    return rows
+
+
 def print_table(rows):
     keys = list(rows[0])
     print(" | ".join(keys))
@@ -138,7 +149,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     plot_curves(results, figure, os.path.join(folder, f"{figure}.png"), preset=preset)
     outputs = ["curves.csv", "summary.csv", f"{figure}.png"]
     if figure == "fig2":  # the user's table at the paper's budget, 6 seeds (its 20-seed form: the verdict's)
-        from experiments.common.which_method import seed_rows, which_method
+        from experiments.common.which_method import which_method
 
         rows_by_seed = [row for sc in SCENARIOS for row in seed_rows(
             [r for (_, s), r in results.items() if s == sc], 20, scenario=sc, budget="1x")]

@@ -223,7 +223,7 @@ def table_markdown(rows):
                      f"{_pm(r, 'avg_trajectory_length_steps', '.0f')} | {_pm(r, 'elevation_cost_m', '.3f')} | "
                      f"{_pm(r, 'elevation_cost_per_m', '.4f')} | {_pm(r, 'elevation_cost_success_m', '.3f')} | "
                      f"{_rate(r, 'success_rate_mean_action')} | {r['episodes']} | "
-                     f"{r['gradient_steps_per_run'] or '-'} | {r['program_train_s'] or '-'} |")
+                     f"{r.get('gradient_steps_per_run') or '-'} | {r.get('program_train_s') or '-'} |")
     return "\n".join(lines) + "\n"
 
 
