@@ -234,7 +234,7 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
     monkeypatch.setattr(t1, "train_all", lambda *a, **k: results)
     monkeypatch.setattr(t1, "gradient_steps", lambda r: 120)
     monkeypatch.setattr(t1, "scenario_env", lambda specs: None)
-    monkeypatch.setattr(t1, "evaluate_learned", lambda r, env, n, sample: metrics)
+    monkeypatch.setattr(t1, "LearnedEvaluator", lambda env, n: lambda r, sample: metrics)
     monkeypatch.setattr(t1, "evaluate_planners", lambda env, s, n: {p: metrics for p in PLANNERS})
     monkeypatch.setattr(t1, "out_dir", lambda *a: str(tmp_path))
     rows = t1.table1(True, preset="calibrated")
@@ -250,3 +250,42 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
             round(100 * low, 2), round(100 * high, 2))
     assert "per_seed.csv" in json.loads((tmp_path / "manifest.json").read_text())["outputs"]
     assert (tmp_path / "table1.md").read_text().startswith(CAPTION)
+
+
+def _fake_sweep(env, method, seeds, sigma=0.25):
+    """A sweep result as table1 reads one: spec and untrained params [seeds, sigmas, ...]
+    (SAC's min_replay down to what one update of the short episodes holds)."""
+    from types import SimpleNamespace
+
+    import jax
+
+    from experiments.paper.settings import trainer_for
+
+    overrides = (("min_replay", 12),) if method == "sac" else ()
+    spec = SimpleNamespace(method=method, num_updates=1, algo_overrides=overrides, seeds=tuple(seeds), sigmas=(sigma,))
+    trainer = trainer_for(spec, env)
+    params = [trainer.init(jax.random.PRNGKey(100 * len(method) + s), sigma).params for s in seeds]
+    return SimpleNamespace(spec=spec, params=jax.tree.map(lambda *x: np.stack(x)[:, None], *params)), trainer
+
+
+def test_table1_rows_share_an_evaluation_program_only_where_it_is_the_same_computation():
+    """The six paper methods' mean-action rows run one program, their sampled rows one per
+    distribution, SAC its own; a row's numbers are the same through a shared program as alone."""
+    import envs
+    from experiments.paper.table1 import LearnedEvaluator
+
+    env = envs.make("htron_goal", backend="c", episode_length=12)
+    sweeps = {m: _fake_sweep(env, m, (0, 1)) for m in ("ppo", "reinforce", "htron", "sac")}
+    shared = LearnedEvaluator(env, 2)
+    mean_programs = {m: shared.program(t, False, 0.25) for m, (_, t) in sweeps.items()}
+    sampled = {m: shared.program(t, True, 0.25) for m, (_, t) in sweeps.items()}
+    assert mean_programs["ppo"] is mean_programs["reinforce"] is mean_programs["htron"] is not mean_programs["sac"]
+    assert sampled["ppo"] is sampled["reinforce"] and len({id(p) for p in sampled.values()}) == 3  # Gaussian, Cauchy, SAC
+    assert shared.program(sweeps["ppo"][1], True, 0.5) is not sampled["ppo"]  # sigma is part of the program
+    first = shared(sweeps["ppo"][0], sample=True)
+    through_shared = shared(sweeps["reinforce"][0], sample=True)
+    alone = LearnedEvaluator(env, 2)(sweeps["reinforce"][0], sample=True)
+    assert through_shared.keys() == alone.keys()
+    for k in alone:
+        np.testing.assert_array_equal(through_shared[k], alone[k], err_msg=k)
+    assert not np.array_equal(first["goal_progress"], alone["goal_progress"])  # other params: other episodes

@@ -53,7 +53,12 @@ def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound
 def per_seed(evaluate, seeds, *per_seed_args):
     """{metric: [seeds, episodes]} of `evaluate(*args_of_seed, eval_key(seed))` over `seeds`
     (jit of vmap; each of `per_seed_args` has a leading seed axis). Every row goes through here."""
-    out = jax.jit(jax.vmap(evaluate))(*per_seed_args, jnp.stack([eval_key(s) for s in seeds]))
+    return per_seed_jitted(jax.jit(jax.vmap(evaluate)), seeds, *per_seed_args)
+
+
+def per_seed_jitted(program, seeds, *per_seed_args):
+    """per_seed with a program already jitted (reused across rows: one compile for them all)."""
+    out = program(*per_seed_args, jnp.stack([eval_key(s) for s in seeds]))
     return {k: np.asarray(v) for k, v in out.items()}
 
 
@@ -73,24 +78,41 @@ def sampling_act(trainer, policy_params, sigma):
     return make_policy_fn(trainer.policy_network, get_distribution(trainer.config.distribution), policy_params, sigma)
 
 
-def evaluate_learned(result, env, num_episodes_per_seed, sample: bool):
-    """Episode metrics [seeds, episodes] of the trained policies of one sweep on `env`:
-    actions sampled from the policy (as in training) or its deterministic mean."""
-    from htron_jax.rollout import from_action_fn
+class LearnedEvaluator:
+    """The evaluation programs of learned rows on one env, one per (policy network, distribution,
+    action mode, sigma, length, bound): the six paper methods share one network, so their
+    mean-action rows run one compiled program and their sampled rows two (Gaussian, Cauchy).
+    Same program, same inputs: the numbers of a row do not depend on which rows share it."""
 
-    trainer = trainer_for(result.spec, env)
-    config = trainer.config
-    sigma = jnp.float32(result.spec.sigmas[0])
+    def __init__(self, env, num_episodes_per_seed):
+        self.env, self.num_episodes_per_seed, self.programs = env, num_episodes_per_seed, {}
 
-    def one_seed(params, rng):
-        policy = params["policy"]
-        if sample:
-            act = sampling_act(trainer, policy, sigma)
-        else:
-            act = from_action_fn(lambda obs: trainer.policy_network.apply(policy, obs))
-        return evaluation_metrics(env, act, rng, num_episodes_per_seed, trainer.episode_length, config.action_bound)
+    def program(self, trainer, sample, sigma):
+        from htron_jax.rollout import from_action_fn
 
-    return per_seed(one_seed, result.spec.seeds, jax.tree.map(lambda x: x[:, 0], result.params))
+        config = trainer.config
+        key = (trainer.policy_network, config.distribution if sample else None, sample, sigma if sample else None,
+               trainer.episode_length, float(config.action_bound))
+        if key not in self.programs:
+            sigma = jnp.float32(sigma)
+
+            def one_seed(policy, rng):
+                if sample:
+                    act = sampling_act(trainer, policy, sigma)
+                else:
+                    act = from_action_fn(lambda obs: trainer.policy_network.apply(policy, obs))
+                return evaluation_metrics(self.env, act, rng, self.num_episodes_per_seed, trainer.episode_length,
+                                          config.action_bound)
+
+            self.programs[key] = jax.jit(jax.vmap(one_seed))
+        return self.programs[key]
+
+    def __call__(self, result, sample: bool):
+        """Episode metrics [seeds, episodes] of one sweep's trained policies: actions sampled from
+        the policy (as in training) or its deterministic mean."""
+        trainer = trainer_for(result.spec, self.env)
+        policy = jax.tree.map(lambda x: x[:, 0], result.params)["policy"]
+        return per_seed_jitted(self.program(trainer, sample, float(result.spec.sigmas[0])), result.spec.seeds, policy)
 
 
 def evaluate_planners(env, seeds, num_episodes_per_seed):
@@ -249,12 +271,12 @@ def table1(quick, jobs=None, preset="literal", backend="c"):
     rows, counts = [], []
     for scenario in SCENARIOS:
         env = scenario_env([results[(m, scenario)].spec for m in COMPARED])
+        evaluate = LearnedEvaluator(env, s["eval_episodes_per_seed"])
         for method in COMPARED:
             r = results[(method, scenario)]
             if tuple(r.spec.seeds) != tuple(s["seeds"]):
                 raise ValueError(f"table1: {method}/{scenario} trained seeds {r.spec.seeds}, the table's are {s['seeds']}")
-            sampled = evaluate_learned(r, env, s["eval_episodes_per_seed"], sample=True)
-            mean_act = evaluate_learned(r, env, s["eval_episodes_per_seed"], sample=False)
+            sampled, mean_act = evaluate(r, sample=True), evaluate(r, sample=False)
             rows.append(table_row(scenario, method, sampled, gradient_steps_per_run=gradient_steps(r),
                                   program_train_s=round(r.wall_time_s, 1),
                                   **rate_cells("success_rate_mean_action", mean_act["success"] > 0.5)))
