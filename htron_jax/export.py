@@ -2,25 +2,35 @@
 
 For deployment (e.g. on the robot) the policy acts deterministically: the action is the
 network's mean, projected onto ||a||_inf <= delta exactly as during training
-(rollout.project_inf_norm: clip, NaN -> 0). Weights can be saved to / loaded from .npz.
+(rollout.project_inf_norm: clip, NaN -> 0). SAC's policy (sac.SquashedGaussianPolicy) acts
+with tanh of its Gaussian's mean, the action its evaluation takes, then the same projection.
+Weights can be saved to / loaded from .npz.
 """
 
 import numpy as np
 
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}  # networks.ACTIVATIONS in numpy
+
 
 class NumpyPolicy:
-    """The tanh MLP of networks.MLP evaluated with numpy."""
+    """The MLP of networks.MLP evaluated with numpy; `squash`: tanh on the output (SAC)."""
 
-    def __init__(self, layers, action_bound):
+    def __init__(self, layers, action_bound, activation="tanh", squash=False):
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"NumpyPolicy: activation {activation!r} is not one of {sorted(ACTIVATIONS)}")
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
         self.action_bound = float(action_bound)
+        self.activation = activation
+        self.squash = bool(squash)
 
     def mean(self, obs):
         x = np.asarray(obs, np.float32)
+        hidden = ACTIVATIONS[self.activation]
         for w, b in self.layers[:-1]:
-            x = np.tanh(x @ w + b)
+            x = hidden(x @ w + b)
         w, b = self.layers[-1]
-        return x @ w + b
+        x = x @ w + b
+        return np.tanh(x) if self.squash else x
 
     def act(self, obs):
         """obs [..., obs_size] -> action [..., action_size] in [-action_bound, action_bound]."""
@@ -33,19 +43,30 @@ class NumpyPolicy:
     def save(self, path):
         arrays = {f"w{i}": w for i, (w, _) in enumerate(self.layers)}
         arrays.update({f"b{i}": b for i, (_, b) in enumerate(self.layers)})
-        np.savez(path, action_bound=np.float32(self.action_bound), **arrays)
+        np.savez(path, action_bound=np.float32(self.action_bound), activation=np.str_(self.activation),
+                 squash=np.bool_(self.squash), **arrays)
 
     @classmethod
     def load(cls, path):
         with np.load(path) as data:
             num_layers = sum(1 for k in data.files if k.startswith("w"))
             layers = [(data[f"w{i}"], data[f"b{i}"]) for i in range(num_layers)]
-            return cls(layers, float(data["action_bound"]))
+            activation = str(data["activation"]) if "activation" in data.files else "tanh"
+            squash = bool(data["squash"]) if "squash" in data.files else False
+            return cls(layers, float(data["action_bound"]), activation, squash)
 
 
-def export_policy(policy_params, action_bound=1.0) -> NumpyPolicy:
-    """policy_params: the flax params of networks.MLP (train_state.params['policy'])."""
+def export_policy(policy_params, action_bound=1.0, activation=None) -> NumpyPolicy:
+    """policy_params: the flax params of networks.MLP (train_state.params['policy']), or of SAC's
+    squashed policy (its MLP under 'torso', 2 x action_size outputs: the mean's half is kept).
+    `activation`: the hidden layers' (config.activation for SAC); None: the default of the network's
+    kind, tanh for the paper's methods and relu for SAC."""
     p = policy_params["params"] if "params" in policy_params else policy_params
+    squash = "torso" in p
+    p = p["torso"] if squash else p
     hidden = sorted((k for k in p if k.startswith("hidden_")), key=lambda k: int(k.split("_")[1]))
     layers = [(np.asarray(p[k]["kernel"]), np.asarray(p[k]["bias"])) for k in hidden + ["out"]]
-    return NumpyPolicy(layers, action_bound)
+    if squash:  # SquashedGaussianPolicy.gaussian: the first half of the outputs is the mean
+        w, b = layers[-1]
+        layers[-1] = (w[:, : w.shape[1] // 2], b[: b.shape[0] // 2])
+    return NumpyPolicy(layers, action_bound, activation or ("relu" if squash else "tanh"), squash)

@@ -19,10 +19,11 @@ def _tree(tmp_path, name, source, xml="<mujoco/>"):
     (root / "envs" / "robot.py").write_text(source)
     (root / "envs" / "robot.xml").write_text(xml)
     (root / "htron_jax" / "planners" / "dwa.py").write_text(f"X = {len(name)}\n")  # differs per tree
+    (root / "htron_jax" / "export.py").write_text(f"Y = {len(name)}\n")  # so does the numpy export
     return str(root)
 
 
-def test_docstrings_comments_and_planners_do_not_change_the_digest(tmp_path):
+def test_docstrings_comments_planners_and_the_export_do_not_change_the_digest(tmp_path):
     base = tree_fingerprint(_tree(tmp_path, "a", MODULE))
     prose = MODULE.replace("Module docstring.", "Another text.").replace("a comment", "other words")
     prose = prose.replace('    """Function docstring."""\n', "\n    # only a comment now\n")

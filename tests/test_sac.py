@@ -1,6 +1,7 @@
 """SAC (htron_jax/sac.py, replay.py): it learns the toy env, its runs are deterministic and split
 into chunks or resumed bit for bit, the engine trains it alone and in a joint program, its
-replay buffer and squashed-Gaussian density match references, and bad configs name the field."""
+replay buffer and squashed-Gaussian density match references, its numpy export acts as its
+evaluation does, and bad configs name the field."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ import numpy as np
 import pytest
 from toy_envs import PointGoalEnv
 
-from htron_jax import make_config, make_train, make_trainer, replay
-from htron_jax.rollout import Transition
+from htron_jax import NumpyPolicy, export_policy, make_config, make_train, make_trainer, replay
+from htron_jax.rollout import Transition, project_inf_norm
 from htron_jax.sac import gradient_steps_per_update, replay_rows, squashed_gaussian_log_prob
 
 TINY_LENGTH = 5
@@ -197,3 +198,21 @@ def test_defaults_are_brax_sac_as_a_user_calls_it():
         (256, 3e-4, 0.99, 2000, 0.005)
     assert gradient_steps_per_update(config, 300) == 75  # 4 per 16 env steps (Brax: num_envs 16, 4 updates per step)
     assert config.episodes_per_update == 1 and config.hidden_sizes == (256, 256) and config.activation == "relu"
+
+
+# ----------------------------------------------------------------------------- export
+
+
+def test_numpy_export_of_sac_is_its_deterministic_projected_action(tmp_path):
+    config = make_config("sac", **dict(TINY, action_bound=0.6))
+    trainer = make_trainer(PointGoalEnv(), config, episode_length=TINY_LENGTH)
+    policy_params = trainer.init(jax.random.PRNGKey(1), 0.25).params["policy"]
+    obs = np.random.default_rng(1).normal(scale=3.0, size=(200, 2)).astype(np.float32)
+    expected = np.asarray(project_inf_norm(trainer.policy_network.apply(policy_params, jnp.asarray(obs)), 0.6))
+    assert 0.1 < np.mean(np.abs(expected) == np.float32(0.6)) < 0.9  # the projection is exercised
+    exported = export_policy(policy_params, action_bound=config.action_bound, activation=config.activation)
+    np.testing.assert_allclose(exported.act(obs), expected, rtol=1e-5, atol=1e-5)
+    exported.save(tmp_path / "sac.npz")
+    np.testing.assert_array_equal(NumpyPolicy.load(tmp_path / "sac.npz").act(obs), exported.act(obs))
+    with pytest.raises(ValueError, match="'gelu'"):
+        export_policy(policy_params, activation="gelu")

@@ -5,8 +5,12 @@ import hashlib
 import os
 
 
+NOT_TRAINING = (os.path.join("htron_jax", "export.py"),)  # deployment: never changes a training number
+
+
 def tree_fingerprint(root: str) -> str:
-    """A digest of the training code under `root` (envs/, htron_jax/ less the planners): Python
+    """A digest of the training code under `root` (envs/, htron_jax/ less the planners and the
+    numpy export): Python
     files by their syntax tree less docstrings, so a comment or docstring edit keeps checkpoints
     resumable, while any statement that could change a number starts a fresh run."""
     digest = hashlib.sha256()
@@ -15,6 +19,8 @@ def tree_fingerprint(root: str) -> str:
             dirs[:] = sorted(d for d in dirs if d not in ("planners", "__pycache__"))
             for name in sorted(files):
                 path = os.path.join(folder, name)
+                if os.path.relpath(path, root) in NOT_TRAINING:
+                    continue
                 if name.endswith(".py"):
                     with open(path, encoding="utf-8") as f:
                         content = _code_without_docstrings(f.read()).encode()
