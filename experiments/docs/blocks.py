@@ -23,6 +23,17 @@ def curves(path):
                  note=FINAL_NOTE)
 
 
+def fig2_cost(path):
+    """What each Fig. 2 run cost: its gradient steps and its program's training seconds."""
+    return Table(path, columns=(("method", "{method!l}"),),
+                 pivot=("scenario", tuple((sc, f"{title}: gradient steps / program s") for sc, title in SCENES),
+                        "{gradient_steps_per_run} / {joint_program_train_s:.0f}"),
+                 note="Per run of 120 episodes x 300 steps: gradient steps (optimizer updates, "
+                      "experiments/common/budget.py; SAC's: the mean over seeds) / the training "
+                      "seconds of the program it ran in, shared with that program's other methods "
+                      "(2 programs at a time on 2 cores).")
+
+
 def budget(path):
     return Table(path, columns=(("method", "{method!l} (σ={sigma})"), ("last-20 return (goal %)", FINAL)),
                  note="Goal reaching with 1,200 training episodes (10x the paper's); " + FINAL_NOTE[0].lower() + FINAL_NOTE[1:])
@@ -35,9 +46,9 @@ COST_NOTE = (" Every learned row trained on 36,000 env steps per run; gradient s
              "run was in (shared with that program's other methods) say what each result cost.")
 
 
-def table1(path, with_cost=True):
-    """Table 1 (navigation metrics of the final policies and the planners); `with_cost`: what
-    each row's training cost, for a table made since Table 1 records it."""
+def table1(path):
+    """Table 1 (navigation metrics of the final policies and the planners) and what each row's
+    training cost."""
     return Table(path, columns=(
         ("scenario", "{scenario}"), ("method", "{method!l}"),
         ("success % [Wilson] [seed bootstrap]", "{success_rate_pct:.1f} [{success_rate_ci95_low_pct:.1f}, {success_rate_ci95_high_pct:.1f}] "
@@ -45,12 +56,12 @@ def table1(path, with_cost=True):
         ("steps to goal (seeds)", "{avg_trajectory_length_steps:.0f} ± {avg_trajectory_length_steps_ci95:.0f} ({avg_trajectory_length_steps_seeds})"),
         ("elevation cost m", "{elevation_cost_m:.3f} ± {elevation_cost_m_ci95:.3f}"),
         ("elevation cost per m", "{elevation_cost_per_m:.4f} ± {elevation_cost_per_m_ci95:.4f}"),
-        ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")) + (COST_COLUMNS if with_cost else ()),
+        ("collisions %", "{collision_rate_pct:.1f}"), ("flips %", "{flip_rate_pct:.1f}")) + COST_COLUMNS,
         note="102 evaluation episodes per row (6 seeds x 17), the same episodes for every row. Success: 95 % Wilson "
              "interval of the pooled episodes, then a 95 % bootstrap over whole seeds (10,000 resamples), which allows for "
              "episodes of one policy being alike; read the second for a learned policy (zero width where every seed "
              "scores the same). Other rates: Wilson; steps and costs: mean over seeds ± 95 % t half-width; per-seed "
-             "counts in the folder's per_seed.csv." + (COST_NOTE if with_cost else ""))
+             "counts in the folder's per_seed.csv." + COST_NOTE)
 
 
 def end_states(path):
@@ -149,23 +160,19 @@ RUN_COLUMNS = (("command", "`{key}`"), ("wall time s", "{wall_time_s:.0f}"),
 BLOCKS = {
     "fig2-calibrated": curves("results/calibrated/fig2/summary.csv"),
     "fig2-literal": curves("results/fig2/summary.csv"),
-    "fig2-cost-calibrated": Table("results/calibrated/fig2/summary.csv", columns=(("method", "{method!l}"),),
-                                  pivot=("scenario", tuple((sc, f"{title}: gradient steps / program s") for sc, title in SCENES),
-                                         "{gradient_steps_per_run} / {joint_program_train_s:.0f}"),
-                                  note="Per run of 120 episodes x 300 steps: gradient steps (optimizer updates, "
-                                       "experiments/common/budget.py; SAC's: the mean over seeds) / the training "
-                                       "seconds of the program it ran in, shared with that program's other methods "
-                                       "(2 programs at a time on 2 cores)."),
+    "fig2-cost-calibrated": fig2_cost("results/calibrated/fig2/summary.csv"),
+    "fig2-cost-literal": fig2_cost("results/fig2/summary.csv"),
     "fig3-calibrated": curves("results/calibrated/fig3/summary.csv"),
     "fig3-literal": curves("results/fig3/summary.csv"),
     "budget-calibrated": budget("results/calibrated/budget/summary.csv"),
     "budget-literal": budget("results/budget/summary.csv"),
-    "table1-calibrated": table1("results/calibrated/table1/table1.csv", with_cost=False),
-    "table1-literal": table1("results/table1/table1.csv", with_cost=False),
+    "table1-calibrated": table1("results/calibrated/table1/table1.csv"),
+    "table1-literal": table1("results/table1/table1.csv"),
     "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
     "endstates-literal": end_states("results/table1/table1.csv"),
     "verdict": verdict(),
     "which-method-fig2": which_method("results/calibrated/fig2/which_method.csv", 6),
+    "which-method-fig2-literal": which_method("results/fig2/which_method.csv", 6),
     "which-method-verdict": which_method("results/verdict/which_method.csv", 20),
     "sigma-test": Table("results/sigma/differences.csv", columns=(("sigma", "{sigma}"), ("HTRON minus", "{comparison}")),
                         pivot=("metric", (("return", "return", SIGMA_DIFF), ("return", "return: Holm p", HOLM),
