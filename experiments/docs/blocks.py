@@ -227,6 +227,20 @@ BLOCKS = {
         ("last-20 return at 1e-4 / 3e-4 / 9e-4", "{by_learning_rate.0.0001.1:.0f} / {by_learning_rate.0.0003.1:.0f} / "
                                                  "{by_learning_rate.0.0009.1:.0f}")),
         note="Goal reaching in the chosen reading, 120 episodes, study seeds 100-105, means over seeds; the same rule as above."),
+    "bench-sac": Table("results/bench/sac.json", rows="comparison", columns=(
+        ("env steps", "{env_steps}"), ("ours: eval return", "{return.ours.0:.0f} ± {return.ours.1:.0f}"),
+        ("Brax's: eval return", "{return.brax.0:.0f} ± {return.brax.1:.0f}"),
+        ("ours minus Brax's [95 % Welch]", "{return.diff:.0f} [{return.diff_ci95.0:.0f}, {return.diff_ci95.1:.0f}]"),
+        ("interval covers 0", "{return.interval_covers_0}"),
+        ("goal %: ours / Brax's", "{reached_goal.ours.0:.0P} / {reached_goal.brax.0:.0P}")),
+        note="Goal reaching, calibrated preset, the paper's budget; both at SACConfig's defaults (Brax's SAC as a user "
+             "calls it). Every policy scored by one evaluator: deterministic action on fresh episodes (the JSON's "
+             "config.eval_episodes per seed and point), mean ± 95 % t half-width over the run's seeds; Brax's curve "
+             "interpolated onto our env steps."),
+    "bench-sac-speed": Table("results/bench/sac.json", rows="speed", columns=(
+        ("trainer", "{key}"), ("env steps / s", "{env_steps_per_s:.0f}"), ("gradient steps / s", "{grad_steps_per_s:.0f}")),
+        note="Measured side by side in one run on the shared 2-core CPU. Ours: all seeds vmapped in one program, "
+             "compile apart; Brax's: one seed at a time, its own evaluations included."),
     "brax-compare": Table("results/compare_brax_ppo/results.csv", columns=(
         ("trainer", "{method}"), ("env steps", "{env_steps}"), ("eval return", "{eval_return_mean:.0f}")),
         note="Brax's `inverted_pendulum`, one seed, deterministic evaluation over 16 episodes of 1,000 steps (at most 1,000)."),
