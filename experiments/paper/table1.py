@@ -111,7 +111,7 @@ class LearnedEvaluator:
         """Episode metrics [seeds, episodes] of one sweep's trained policies: actions sampled from
         the policy (as in training) or its deterministic mean."""
         trainer = trainer_for(result.spec, self.env)
-        policy = jax.tree.map(lambda x: x[:, 0], result.params)["policy"]
+        policy = jax.tree.map(lambda x: x[:, 0], result.params["policy"])
         return per_seed_jitted(self.program(trainer, sample, float(result.spec.sigmas[0])), result.spec.seeds, policy)
 
 

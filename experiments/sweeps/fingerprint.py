@@ -10,9 +10,9 @@ NOT_TRAINING = (os.path.join("htron_jax", "export.py"),)  # deployment: never ch
 
 def tree_fingerprint(root: str) -> str:
     """A digest of the training code under `root` (envs/, htron_jax/ less the planners and the
-    numpy export): Python
-    files by their syntax tree less docstrings, so a comment or docstring edit keeps checkpoints
-    resumable, while any statement that could change a number starts a fresh run."""
+    numpy export): Python files by their syntax tree less docstrings, so a comment or docstring
+    edit keeps checkpoints resumable, while any statement that could change a number starts a
+    fresh run."""
     digest = hashlib.sha256()
     for package in ("envs", "htron_jax"):
         for folder, dirs, files in os.walk(os.path.join(root, package)):  # top-down: prune in place
