@@ -7,6 +7,10 @@ export PYTHONHASHSEED := 0
 # BACKEND=mjx runs every training or evaluation target on MJX (default: the C engine, which made
 # every committed result); its results go under results/mjx/ (docs/reproducing.md, "On a GPU").
 BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
+# Every target that writes under results/ refuses to start on uncommitted code (envs/, htron_jax/,
+# experiments/, pyproject.toml); ALLOW_DIRTY=1 passes --allow-dirty, which its manifest records
+# (allow_dirty: true). QUICK=1 runs (results/quick/, never committed) are not refused.
+DIRTY_ARG = $(if $(ALLOW_DIRTY),--allow-dirty,)
 
 .PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict reproduce-sigma \
@@ -46,15 +50,15 @@ test-all: $(STAMP)
 #   make sweep ARGS="--methods htron reinforce --seeds 0-19 --algo learning_rate=1e-3,1e-2"
 # (tuple values: ARGS="--env 'goal_xy=8,4;0,0'" or with '/' instead of ';')
 sweep: $(STAMP)
-	$(VPY) -m experiments.sweeps $(BACKEND_ARG) $(ARGS)
+	$(VPY) -m experiments.sweeps $(BACKEND_ARG) $(ARGS) $(DIRTY_ARG)
 
 # The interpretation study of results/study/protocol.md (QUICK=1: a smoke test under results/quick/study).
 study: $(STAMP)
-	$(VPY) -m experiments.study all $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.study all $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # The same tuning rule for the methods that are not the paper's (SAC; protocol amendment 13).
 study-tune-added: $(STAMP)
-	$(VPY) -m experiments.study tune-added $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.study tune-added $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # Rewrites the tables of README.md and docs/ from the committed results (--check: compare only).
 .PHONY: docs
@@ -64,84 +68,84 @@ docs: $(STAMP)
 bench: bench-env bench-train bench-reproduce
 
 bench-env: $(STAMP)
-	timeout 1500 $(VPY) -m experiments.bench.env
+	timeout 1500 $(VPY) -m experiments.bench.env $(DIRTY_ARG)
 
 bench-train: $(STAMP)
-	timeout 1500 $(VPY) -m experiments.bench.train
+	timeout 1500 $(VPY) -m experiments.bench.train $(DIRTY_ARG)
 
 # MJX vs C agreement, convergence, parking, paper checks and cost: robot v2 beside robot v1 (wheel friction).
 bench-physics: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.physics
+	timeout 1800 $(VPY) -m experiments.bench.physics $(DIRTY_ARG)
 
 # The same numbers on either engine: Table 1's planner rows and PPO/HTRON goal curves, C vs MJX.
 bench-engines: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.engines
+	timeout 1800 $(VPY) -m experiments.bench.engines $(DIRTY_ARG)
 
 # Collects the wall times that reproduce-fig2/-fig3 (QUICK=1 too) wrote in their manifests.
 # Six separate programs vs one joint program per scenario, side by side (results/bench/joint.json).
 bench-joint: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.joint
+	timeout 1800 $(VPY) -m experiments.bench.joint $(DIRTY_ARG)
 
 # Where an obstacle-scene env step spends its time, piece by piece (results/bench/lidar.json);
 # ARGS="--baseline-rev main" times envs/lidar.py at another revision beside it.
 bench-lidar: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS)
+	timeout 1800 $(VPY) -m experiments.bench.lidar $(ARGS) $(DIRTY_ARG)
 
 # The portable compile (no FMA) against XLA's native one: the Fig. 2 joint programs side by side
 # (results/bench/compile.json; experiments/common/portable_compile.py).
 bench-compile: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.compile $(ARGS)
+	timeout 1800 $(VPY) -m experiments.bench.compile $(ARGS) $(DIRTY_ARG)
 
 # MJX on an accelerator: env steps/s at 1k-16k parallel envs and the Fig. 2 programs (results/bench/gpu.json);
 # without one (jax.default_backend() == "cpu") it says so, writes nothing and exits 0.
 bench-gpu: $(STAMP)
-	timeout 1800 $(VPY) -m experiments.bench.gpu $(ARGS)
+	timeout 1800 $(VPY) -m experiments.bench.gpu $(ARGS) $(DIRTY_ARG)
 
 # The Dask cluster engine vs the in-process one: 4 equal programs on 1 worker x 1 CPU, 2 workers
 # x 1 CPU and in-process (results/bench/cluster.json; docs/cluster.md).
 bench-cluster: $(STAMP)
-	timeout 1500 $(VPY) -m experiments.bench.cluster $(ARGS)
+	timeout 1500 $(VPY) -m experiments.bench.cluster $(ARGS) $(DIRTY_ARG)
 
 # Our SAC vs Brax's SAC on the calibrated goal scene: learning curves at the same budget, seeds and
 # evaluator, and both trainers' speed (results/bench/sac.json); ARGS="--smoke --out /tmp/sac.json" is a tiny run.
 bench-sac: $(STAMP)
-	timeout 10800 $(VPY) -m experiments.bench.sac $(ARGS)
+	timeout 10800 $(VPY) -m experiments.bench.sac $(ARGS) $(DIRTY_ARG)
 
 bench-reproduce: $(STAMP)
-	$(VPY) -m experiments.bench.reproduce
+	$(VPY) -m experiments.bench.reproduce $(DIRTY_ARG)
 
 reproduce-fig2: $(STAMP)
-	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
+	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 reproduce-fig3: $(STAMP)
-	$(VPY) -m experiments.paper fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
+	$(VPY) -m experiments.paper fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 reproduce-table1: $(STAMP)
-	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
+	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 reproduce-fig1: $(STAMP)
-	$(VPY) -m experiments.paper fig1
+	$(VPY) -m experiments.paper fig1 $(DIRTY_ARG)
 
 reproduce-fig4: $(STAMP)
-	$(VPY) -m experiments.paper fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
+	$(VPY) -m experiments.paper fig4 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # Not in the paper: Fig. 2's goal-reaching runs at 10x the budget (~20 min on 2 cores).
 reproduce-budget: $(STAMP)
-	$(VPY) -m experiments.paper budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG)
+	$(VPY) -m experiments.paper budget $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # The positive control: HTRON vs Gaussian Reinforce on the Pathological Mountain Car
 # (Bedi et al. 2106.08414), a delta x sigma grid at 20 seeds (QUICK=1: a smoke test under results/quick/control).
 reproduce-control: $(STAMP)
-	$(VPY) -m experiments.control $(if $(QUICK),--quick,)
+	$(VPY) -m experiments.control $(if $(QUICK),--quick,) $(DIRTY_ARG)
 
 # The mechanism: what a Cauchy head changes over a Gaussian one BEFORE any learning (the calibrated
 # preset's initial networks, 8 inits x 125 episodes per scenario, head and sigma; ~5 min on 2 cores).
 reproduce-mechanism: $(STAMP)
-	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.mechanism $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # The learning ablation (protocol amendment 9): ablations, not the paper's method.
 reproduce-ablation: $(STAMP)
-	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.ablation $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # The mechanism in one target: exploration before learning, the learning ablation, and the trap
 # (Table 1's end states; Table 1 trains Fig. 2's and Fig. 3's runs first where none are checkpointed).
@@ -150,12 +154,12 @@ reproduce-mechanism-all: reproduce-mechanism reproduce-ablation reproduce-table1
 # The verdict at 20 seeds (protocol amendment 8): Fig. 2 calibrated, two other readings and
 # the goal budget axis, HTRON minus the best Gaussian baseline and minus Reinforce with Welch intervals.
 reproduce-verdict: $(STAMP)
-	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.verdict $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 # The sigma test (protocol amendment 13): HTRON, Reinforce and PPO on the goal scene at sigma
 # 0.02-0.25, 20 seeds; does HTRON gain over Reinforce as sigma shrinks?
 reproduce-sigma: $(STAMP)
-	$(VPY) -m experiments.sigma_test $(if $(QUICK),--quick,) $(BACKEND_ARG)
+	$(VPY) -m experiments.sigma_test $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
 reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
 

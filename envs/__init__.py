@@ -13,7 +13,33 @@ importing it applies the one compatibility fix in `envs.brax_compat`.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import importlib
+import io
+import sys
+
+# What mujoco-mjx print()s at import when its optional warp GPU backend is not installed.
+WARP_MISSING = ("Failed to import warp: No module named 'warp'",
+                "Failed to import mujoco_warp: No module named 'warp'")
+
+
+def import_without_warp_notice(name: str = "mujoco.mjx"):
+    """Import `name` with stdout captured, then print every captured line except WARP_MISSING's.
+
+    mujoco.mjx (which brax imports) print()s those two lines whenever `warp` is absent, so every
+    command started with them though nothing here uses warp. Only a missing warp is silenced:
+    any other line, e.g. a broken warp install's error, is printed as it was."""
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(captured):
+            return importlib.import_module(name)
+    finally:
+        sys.stdout.write("".join(line for line in captured.getvalue().splitlines(keepends=True)
+                                 if line.rstrip("\n") not in WARP_MISSING))
+
+
+import_without_warp_notice()
 
 from brax import envs as brax_envs
 

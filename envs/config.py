@@ -13,6 +13,27 @@ SCENARIOS = ("goal", "obstacles", "terrain")
 DEFAULT_START = {"goal": (-10.0, -5.0), "obstacles": (-10.0, -5.0), "terrain": (-10.0, -5.0)}
 DEFAULT_GOAL = {"goal": (8.0, 4.0), "obstacles": (8.0, 4.0), "terrain": (8.0, 4.0)}
 
+TREE_RADIUS_M = (0.15, 0.4)  # trees' radii are drawn uniformly in this range (envs/layout.py)
+# JAX runs with x64 off: ints are int32 and floats float32, so a config value past these ranges
+# would overflow (a count) or become inf (a float) inside the compiled program.
+INT32_MAX = 2**31 - 1
+FLOAT32_MAX = 3.4028234663852886e38  # numpy.finfo(numpy.float32).max
+MAX_SEED = 2**32 - 1  # jax.random.PRNGKey keeps 32 bits of a seed: 2**32 would give seed 0's terrain
+MAX_EPISODE_LENGTH = 2**24  # float32 counts every integer up to 2**24 (steps_to_goal is a float32 step count)
+
+
+def max_trees(terrain_size_m: float) -> int:
+    """The trees a `terrain_size_m` map holds side by side: a square grid at the spacing of two of the
+    largest trees the layout draws (2 x TREE_RADIUS_M[1]), so they do not overlap whatever radii are
+    drawn. The layout itself keeps no spacing between trees; past this count they only pile up,
+    while each one costs every lidar beam a ray test per step."""
+    return int(terrain_size_m / (2 * TREE_RADIUS_M[1])) ** 2  # `/` then int: 100 // 0.8 is 124.0 in floats
+
+
+def _finite(v) -> bool:
+    """A real number that stays finite in float32."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= FLOAT32_MAX
+
 
 @dataclasses.dataclass(frozen=True)
 class NavConfig:
@@ -88,14 +109,25 @@ class NavConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 fail(f"{name} must be a positive integer, got {v!r}")
+            if v > INT32_MAX:
+                fail(f"{name} must be <= {INT32_MAX} (an int32), got {v!r}")
+        if self.episode_length > MAX_EPISODE_LENGTH:
+            fail(f"episode_length must be <= {MAX_EPISODE_LENGTH} (float32 counts steps exactly only that far), "
+                 f"got {self.episode_length}")
         if self.n_beams % self.lidar_terrain_stride:
             fail(f"n_beams ({self.n_beams}) must be a multiple of lidar_terrain_stride ({self.lidar_terrain_stride})")
-        if self.terrain_grid < 8:
-            fail(f"terrain_grid must be >= 8, got {self.terrain_grid}")
+        if not (8 <= self.terrain_grid and self.terrain_grid**2 <= INT32_MAX):
+            fail(f"terrain_grid must be >= 8 with terrain_grid**2 <= {INT32_MAX} (int32 cell index), "
+                 f"got {self.terrain_grid}")
         for name in ("n_trees", "n_walls", "terrain_seed", "terrain_bumps"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 fail(f"{name} must be a non-negative integer, got {v!r}")
+        if self.terrain_seed > MAX_SEED:
+            fail(f"terrain_seed must be <= {MAX_SEED} (a PRNG key holds 32 bits of seed), got {self.terrain_seed}")
+        for name in ("n_walls", "terrain_bumps"):
+            if getattr(self, name) > INT32_MAX:
+                fail(f"{name} must be <= {INT32_MAX} (an int32), got {getattr(self, name)!r}")
         positive = (
             "terrain_size_m", "goal_radius", "max_speed", "max_yaw_rate",
             "beta_goal", "sigma_goal", "heading_window", "d_collision", "tilt_limit",
@@ -103,22 +135,28 @@ class NavConfig:
         )
         for name in positive:
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if not _finite(v) or v <= 0:
                 fail(f"{name} must be a positive finite number, got {v!r}")
+        cap = max_trees(self.terrain_size_m)
+        if self.n_trees > cap:
+            fail(f"n_trees={self.n_trees} is more than the {cap} trees a {self.terrain_size_m:g} m map holds "
+                 f"side by side ({2 * TREE_RADIUS_M[1]:g} m apart, the largest tree's diameter)")
         if self.sigma_goal > 0.1:
             fail(f"sigma_goal must be <= 0.1 (paper: sigma_g in [0, 0.1]), got {self.sigma_goal}")
         for name in ("collision_penalty", "stable_penalty"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v > 0:
+            if not _finite(v) or v > 0:
                 fail(f"{name} must be a finite number <= 0 (a penalty), got {v!r}")
+        if self.start_yaw is not None and not _finite(self.start_yaw):
+            fail(f"start_yaw must be a finite number of radians or None, got {self.start_yaw!r}")
         lo, hi = self.goal_distance_range
-        if not (0 < lo <= hi):
+        if not (_finite(lo) and _finite(hi) and 0 < lo <= hi):
             fail(f"goal_distance_range must satisfy 0 < low <= high, got {self.goal_distance_range}")
         half = self.terrain_size_m / 2
         for name in ("start_xy", "goal_xy"):
             v = getattr(self, name)
             if v is not None:
-                if len(v) != 2 or not all(math.isfinite(c) for c in v):
+                if len(v) != 2 or not all(_finite(c) for c in v):
                     fail(f"{name} must be two finite numbers, got {v!r}")
                 if max(abs(c) for c in v) > half - 3:
                     fail(f"{name}={v} is outside the map interior (|x|, |y| <= {half - 3})")
@@ -133,8 +171,7 @@ class NavConfig:
             fail(f"goal_distance_range {self.goal_distance_range} does not fit the {self.terrain_size_m} m map "
                  f"(high end must be <= {half - 8})")
         if self.elevation_max_m is not None and (
-            not isinstance(self.elevation_max_m, (int, float)) or not math.isfinite(self.elevation_max_m)
-            or not 0 < self.elevation_max_m <= self.terrain_size_m
+            not _finite(self.elevation_max_m) or not 0 < self.elevation_max_m <= self.terrain_size_m
         ):
             fail(f"elevation_max_m must be in (0, terrain_size_m = {self.terrain_size_m}] metres, "
                  f"got {self.elevation_max_m!r}")

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs import robot, terrain
-from envs.config import NavConfig
+from envs.config import TREE_RADIUS_M, NavConfig
 from envs.geometry import quat_from_roll_pitch_yaw, quat_to_mat
 
 LAYOUT_CANDIDATES = 256  # random (start, goal) pairs tried per reset on a fixed terrain (the uneven
@@ -67,7 +67,8 @@ def draw_layout(cfg: NavConfig, rng, half: float, level_mask=None):
 def place_obstacles(cfg: NavConfig, rng, start, goal):
     """Trees (circles) and walls (segments) placed uniformly around the start-goal box,
     re-drawn per reset; any that would come within OBSTACLE_CLEARANCE of the start or the goal
-    is moved off the map (so the counts, and the compiled shapes, stay static)."""
+    is moved off the map (so the counts, and the compiled shapes, stay static). Trees keep no
+    spacing between them (they may overlap); NavConfig caps their count at config.max_trees."""
     n_t = cfg.n_trees if cfg.scenario == "obstacles" else 0
     n_w = cfg.n_walls if cfg.scenario == "obstacles" else 0
     clear = OBSTACLE_CLEARANCE
@@ -75,7 +76,7 @@ def place_obstacles(cfg: NavConfig, rng, start, goal):
     hi = jnp.maximum(start, goal) + 6.0
     k1, k2, k3, k4, k5 = jax.random.split(rng, 5)
     tree_xy = jax.random.uniform(k1, (n_t, 2), minval=lo, maxval=hi)
-    tree_r = jax.random.uniform(k2, (n_t,), minval=0.15, maxval=0.4)
+    tree_r = jax.random.uniform(k2, (n_t,), minval=TREE_RADIUS_M[0], maxval=TREE_RADIUS_M[1])
     centre = jax.random.uniform(k3, (n_w, 2), minval=lo, maxval=hi)
     length = jax.random.uniform(k4, (n_w,), minval=3.0, maxval=8.0)
     ang = jax.random.uniform(k5, (n_w,), minval=0.0, maxval=math.pi)

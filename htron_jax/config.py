@@ -17,6 +17,17 @@ from flax import struct
 from htron_jax.networks import DEFAULT_HIDDEN_SIZES, INITS
 
 
+# JAX runs with x64 off: a count past int32 overflows (update_step, grad_steps are int32) and a
+# float past float32's range becomes inf inside the compiled program.
+INT32_MAX = int(np.iinfo(np.int32).max)
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _finite(v) -> bool:
+    """Every element finite, in float32 too."""
+    return bool(np.all(np.isfinite(v)) and np.all(np.abs(v) <= FLOAT32_MAX))
+
+
 def _concrete(value):
     """The value as a numpy array, or None if it is a tracer."""
     if isinstance(value, jax.core.Tracer):
@@ -30,7 +41,7 @@ def check_interval(name, value, low, high, low_open=True, high_open=True):
         return
     ok_low = np.all(v > low) if low_open else np.all(v >= low)
     ok_high = np.all(v < high) if high_open else np.all(v <= high)
-    if not (np.all(np.isfinite(v)) and ok_low and ok_high):
+    if not (_finite(v) and ok_low and ok_high):
         brackets = ("(" if low_open else "[") + f"{low}, {high}" + (")" if high_open else "]")
         raise ValueError(f"{name} must be in {brackets}, got {value}")
 
@@ -39,7 +50,7 @@ def check_positive(name, value):
     v = _concrete(value)
     if v is None:
         return
-    if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+    if not (_finite(v) and np.all(v > 0)):
         raise ValueError(f"{name} must be a finite number > 0, got {value}")
 
 
@@ -47,13 +58,15 @@ def check_non_negative(name, value):
     v = _concrete(value)
     if v is None:
         return
-    if not (np.all(np.isfinite(v)) and np.all(v >= 0)):
+    if not (_finite(v) and np.all(v >= 0)):
         raise ValueError(f"{name} must be a finite number >= 0, got {value}")
 
 
 def check_positive_int(name, value):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    if value > INT32_MAX:
+        raise ValueError(f"{name} must be <= {INT32_MAX} (an int32), got {value!r}")
 
 
 def check_hidden_sizes(name, value):
@@ -61,6 +74,8 @@ def check_hidden_sizes(name, value):
         isinstance(w, numbers.Integral) and not isinstance(w, bool) and w >= 1 for w in value
     ):
         raise ValueError(f"{name} must be a tuple of integers >= 1, got {value!r}")
+    if any(w > INT32_MAX for w in value):
+        raise ValueError(f"{name} must hold widths <= {INT32_MAX} (an int32), got {value!r}")
 
 
 def check_choice(name, value, choices):

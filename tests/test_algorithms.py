@@ -189,6 +189,9 @@ def test_distribution_option_cauchy_is_the_distribution_that_acts(method):
         ("htron", dict(gamma=1.5), r"gamma must be in \(0.0, 1.0\), got 1.5"),
         ("htron", dict(grad_clip=0.0), r"grad_clip must be a finite number > 0, got 0.0"),
         ("reinforce", dict(learning_rate=-1e-3), r"learning_rate must be a finite number > 0, got -0.001"),
+        ("htron", dict(learning_rate=1e39), r"learning_rate must be a finite number > 0, got 1e\+39"),  # inf in float32
+        ("htron", dict(episodes_per_update=2**31), r"episodes_per_update must be <= 2147483647 \(an int32\)"),
+        ("htron", dict(hidden_sizes=(8, 2**31)), r"hidden_sizes must hold widths <= 2147483647"),
         ("htron", dict(episodes_per_update=0), r"episodes_per_update must be an integer >= 1, got 0"),
         ("htron", dict(num_envs=2), r"unknown config field\(s\) \['num_envs'\]"),
         ("htron", dict(episode_length=300), r"episode_length is not a config field: the rollout length is the env's"),

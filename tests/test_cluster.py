@@ -1,6 +1,7 @@
 """The Dask cluster engine (experiments/sweeps/cluster.py): a sweep's files are the in-process bytes
 on a 2-worker cluster; a bad config fails on the driver, naming its field; a worker that runs other
-code is refused; each worker process gets its own CPU. Slow: a worker SIGKILLed mid-task on a
+code is refused; workers started with the `dask` CLI as docs/cluster.md says, one on 1 CPU and one
+on 2, give the in-process bytes. Slow: a LocalCluster's workers each get their own CPU; a worker SIGKILLed mid-task on a
 1-worker cluster (the task resumes from its checkpoint, same bytes), QUICK Fig. 2 and the QUICK
 verdict on a 2-worker cluster. Every cluster binds 127.0.0.1 and is started and closed here.
 
@@ -14,6 +15,7 @@ import io
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -23,6 +25,8 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from experiments.common.portable_compile import XLA_POOL_THREADS  # noqa: E402
+
 from experiments.sweeps import cli as sweep  # noqa: E402
 from experiments.sweeps.cluster import run_programs  # noqa: E402
 from experiments.sweeps.runner import RunSpec  # noqa: E402
@@ -30,6 +34,7 @@ from experiments.sweeps.thread_pool import Task  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WALL_COLUMNS = {"train_wall_s", "joint_program_train_s"}
+needs_two_cpus = pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="a mixed cluster needs 2 CPUs")
 # 2 programs (--separate), each 2 seeds of 20-step episodes, 4 updates: as tests/test_sweep_cli.py's
 ARGV = ["--methods", "htron", "reinforce", "--separate", "--scenarios", "goal", "--preset", "literal",
         "--seeds", "0-1", "--algo", "hidden_sizes=8", "--env", "episode_length=20", "start_xy=5,4", "start_yaw=0",
@@ -63,29 +68,84 @@ def in_process(tmp_path_factory):
     return sweep.main([*ARGV, "--out", str(folder / "out"), "--checkpoints", str(folder / "ckpt")])
 
 
-def test_a_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, in_process, monkeypatch):
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cli_cluster(tmp_path_factory):
+    """A scheduler and two workers started with the `dask` CLI, as docs/cluster.md says, on
+    127.0.0.1, from a folder outside the checkout and without PYTHONPATH (the tasks import from
+    the install). Heterogeneous, as nodes of two sizes: worker "small" is started under a 1-CPU
+    affinity mask (as `taskset -c 0` would), worker "wide" on two CPUs; each keeps its CPUs."""
+    folder = tmp_path_factory.mktemp("cli_cluster")
+    dask = os.path.join(os.path.dirname(sys.executable), "dask")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "DASK_SCHEDULER_ADDRESS")}
+    address = f"tcp://127.0.0.1:{free_port()}"
+    common = ["--no-dashboard", "--local-directory", str(folder)]
+    commands = [[dask, "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1], "--no-dashboard"],
+                [dask, "worker", address, "--nthreads", "1", "--name", "small", "--host", "127.0.0.1", *common],
+                [dask, "worker", address, "--nthreads", "1", "--name", "wide", "--host", "127.0.0.1", *common]]
+    logs = [open(folder / f"{i}.log", "w") for i in range(len(commands))]
+    one_cpu = sorted(os.sched_getaffinity(0))[:1]
+    masks = [None, lambda: os.sched_setaffinity(0, one_cpu), None]
+    procs = [subprocess.Popen(c, cwd=folder, env=env, stdout=log, stderr=subprocess.STDOUT, preexec_fn=mask)
+             for c, log, mask in zip(commands, logs, masks)]
+    try:
+        with distributed.Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=120)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=30)
+        for log in logs:
+            log.close()
+
+
+@needs_two_cpus
+def test_a_sweep_on_a_cli_started_mixed_cluster_writes_the_in_process_bytes(tmp_path, in_process, cli_cluster,
+                                                                          monkeypatch):
     from experiments.sweeps import process, runner
 
     argv = [*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt")]
-    with local_cluster(2) as cluster:
-        out = sweep.main([*argv, "--scheduler", cluster.scheduler_address])
-        # a worker refuses a driver with other XLA flags or other code (it would compute other numbers)
-        monkeypatch.setattr(process, "xla_flags", lambda: ["--xla_cpu_enable_fast_math=true"])
-        with pytest.raises(RuntimeError, match="start the workers with the driver's XLA_FLAGS"):
-            sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cluster.scheduler_address])
-        monkeypatch.undo()
-        monkeypatch.setattr(runner, "code_fingerprint", lambda: "0" * 12)
-        with pytest.raises(RuntimeError, match="runs other code than the driver"):
-            sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cluster.scheduler_address])
+    out = sweep.main([*argv, "--scheduler", cli_cluster])
     same_files(in_process, out)
     record = json.load(open(f"{out}/manifest.json"))["engine"][-1]  # this process's last run
     assert record["engine"] == "dask" and record["workers"] == 2 and record["threads"] == 2
-    tasks = record["tasks"].values()
-    assert len({t["worker"] for t in tasks}) == 2  # one program on each worker
-    # each worker process confined to its own CPU; XLA's pool sized as in-process (the same numbers)
-    assert sorted(c for t in tasks for c in t["cpus"]) == sorted(os.sched_getaffinity(0))[:2]
-    assert all(t["pinned"] and t["xla_pool_cpus"] == len(os.sched_getaffinity(0)) for t in tasks)
+    tasks = {t["worker"]: t for t in record["tasks"].values()}
+    assert len(tasks) == 2  # one program on each worker
+    cpus = sorted(len(t["cpus"]) for t in tasks.values())
+    assert cpus == [1, 2], cpus  # one worker on one CPU, the other on two: the same bytes
+    assert all(t["xla_pool_cpus"] == XLA_POOL_THREADS for t in tasks.values())
     assert json.load(open(f"{in_process}/manifest.json"))["engine"][0]["engine"] == "in-process"
+    # a worker refuses a driver with other XLA flags or other code (it would compute other numbers)
+    monkeypatch.setattr(process, "xla_flags", lambda: ["--xla_cpu_enable_fast_math=true"])
+    with pytest.raises(RuntimeError, match="start the workers with the driver's XLA_FLAGS"):
+        sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cli_cluster])
+    monkeypatch.undo()
+    monkeypatch.setattr(runner, "code_fingerprint", lambda: "0" * 12)
+    with pytest.raises(RuntimeError, match="runs other code than the driver"):
+        sweep.main([*argv[:-1], str(tmp_path / "ckpt2"), "--scheduler", cli_cluster])
+
+
+@pytest.mark.slow
+def test_a_sweep_on_two_local_workers_writes_the_in_process_bytes(tmp_path, in_process):
+    """A LocalCluster's integer-named workers take one CPU each."""
+    with local_cluster(2) as cluster:
+        out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt"),
+                          "--scheduler", cluster.scheduler_address])
+    same_files(in_process, out)
+    tasks = json.load(open(f"{out}/manifest.json"))["engine"][-1]["tasks"].values()
+    assert sorted(c for t in tasks for c in t["cpus"]) == sorted(os.sched_getaffinity(0))[:2]
+    assert all(t["pinned"] and t["xla_pool_cpus"] == XLA_POOL_THREADS for t in tasks)
 
 
 def test_a_bad_config_fails_on_the_driver_naming_the_field():

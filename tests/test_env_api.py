@@ -65,6 +65,31 @@ def test_brax_registry_and_make_errors():
         envs.make("htron_goal", linear_command="back")
 
 
+@pytest.mark.parametrize("command", [["-c", "import envs"], ["-m", "experiments.sweeps", "--help"]])
+def test_commands_start_without_the_missing_warp_notice(command):
+    """mujoco.mjx print()s two lines when its optional warp backend is absent; `import envs` drops them."""
+    import os
+    import subprocess
+    import sys
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, *command], cwd=repo, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "Failed to import" not in done.stdout + done.stderr
+    assert command[0] == "-c" or "usage: python -m experiments.sweeps" in done.stdout  # the rest still prints
+
+
+def test_only_the_missing_warp_notice_is_dropped(tmp_path, monkeypatch, capsys):
+    """Any other captured line, e.g. a broken warp install's error, is printed, in order."""
+    lines = [*envs.WARP_MISSING, "Failed to import warp: libcuda.so.1: cannot open shared object file",
+             "Failed to import mujoco_warp: No module named 'warp._src'", "a line of its own"]
+    (tmp_path / "noisy_module.py").write_text("".join(f"print({line!r})\n" for line in lines) + "VALUE = 7\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    capsys.readouterr()
+    assert envs.import_without_warp_notice("noisy_module").VALUE == 7
+    assert capsys.readouterr().out.splitlines() == lines[2:]
+
+
 @pytest.mark.parametrize("mode", ["symmetric", "forward"])
 def test_linear_command_maps_the_box_to_speeds_and_back(mode):
     """symmetric: v = a max_speed; forward: v = (a + 1) / 2 max_speed. Planners' inverse round-trips,
@@ -101,6 +126,25 @@ def test_obstacles_random_per_reset_and_clear_of_start_goal():
     np.testing.assert_array_equal(np.asarray(stepped.metrics["collisions"]), [0.0, 1.0])
     np.testing.assert_array_equal(np.asarray(stepped.done), [0.0, 1.0])
     assert float(stepped.reward[1]) < float(stepped.reward[0]) - 50.0  # Eq. (4)'s -100
+
+
+def test_tree_count_is_capped_by_what_the_map_holds():
+    """At config.max_trees (the trees of the largest radius a map holds side by side) the env builds
+    and its reset lays out every tree (traced, not compiled); one more is refused, naming both."""
+    from envs.config import TREE_RADIUS_M, max_trees
+
+    cap = max_trees(100.0)
+    assert cap == int(100.0 / (2 * TREE_RADIUS_M[1])) ** 2 == 125**2 and max_trees(50.0) == 62**2
+    env = envs.make("htron_obstacles", backend="c", n_beams=8, n_trees=cap)
+    obstacles = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).info["obstacles"]
+    assert obstacles["tree_xy"].shape == (cap, 2) and obstacles["tree_r"].shape == (cap,)
+    with pytest.raises(ValueError, match=f"n_trees={cap + 1} is more than the {cap} trees a 100 m map holds"):
+        envs.NavConfig(scenario="obstacles", n_trees=cap + 1).validate()
+    with pytest.raises(ValueError, match="n_trees=3845 is more than the 3844 trees a 50 m map"):
+        envs.NavConfig(n_trees=3845, terrain_size_m=50.0).validate()
+    envs.NavConfig(n_trees=3844, terrain_size_m=50.0).validate()
+    with pytest.raises(ValueError, match="max_speed must be a positive finite number, got 1e\\+39"):
+        envs.NavConfig(max_speed=1e39).validate()  # finite in Python, inf in float32
 
 
 def test_randomized_start_goal_distance_range():

@@ -2,7 +2,7 @@
 
 import os
 
-from experiments.sweeps.fingerprint import tree_fingerprint
+from experiments.common.fingerprint import tree_fingerprint
 
 MODULE = '''"""Module docstring."""
 

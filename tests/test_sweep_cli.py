@@ -165,6 +165,35 @@ def test_a_spec_without_float_grid_keeps_its_checkpoint_key(monkeypatch):
     (["--preset", "calibratd"], "--preset must be one of \\[.*'literal'.*got 'calibratd'"),
     (["--algo", "action_bound=0.5,2"], "htron/goal: action_bound=.*2.* exceeds the env's own action bound "
                                        "HtronNavEnv.action_bound=1.0"),
+    (["--jobs", "0"], "--jobs must be a positive integer, got 0"),
+    (["--jobs", "-3"], "--jobs must be a positive integer, got -3"),
+    (["--eval-episodes", "-1"], "--eval-episodes must be a non-negative integer, got -1"),
+    (["--updates", "99999999999"], "--updates must be <= 2147483647 \\(an int32\\), got 99999999999"),
+    (["--chunk", str(2**31)], "--chunk must be <= 2147483647"),
+    (["--sigmas", "nan"], "--sigmas: values must be positive finite numbers, got 'nan'"),
+    (["--sigmas", "inf"], "--sigmas: values must be positive finite numbers, got 'inf'"),
+    (["--sigmas", "1e39"], "--sigmas: values must be positive finite numbers, got '1e39' \\(float32"),
+    (["--seeds", str(2**64)], f"--seeds: seeds must be <= {2**32 - 1} .*got '{2**64}'"),
+    (["--seeds", str(2**32)], f"--seeds: seeds must be <= {2**32 - 1}"),  # PRNGKey(2**32) is PRNGKey(0)
+    (["--seeds", f"0-{2**40}"], "--seeds: seeds must be <= "),
+    (["--seeds", "0-100000"], "--seeds: more than 100000 seeds \\(at '0-100000'\\)"),
+    (["--algo", "learning_rate=nan"], "--algo learning_rate: 'nan' is not a valid float"),
+    (["--algo", "learning_rate=inf"], "htron/goal: learning_rate must be a finite number > 0, got inf"),
+    (["--algo", "learning_rate=1e39"], "--algo learning_rate: '1e39' is not a valid float \\(beyond float32"),
+    (["--algo", "hidden_sizes=0"], "hidden_sizes=0: hidden_sizes must be a tuple of integers >= 1, got \\(0,\\)"),
+    (["--algo", f"hidden_sizes={2**31}"], "hidden_sizes must hold widths <= 2147483647"),
+    (["--algo", "gamma=1.5"], "htron/goal: gamma must be in \\(0.0, 1.0\\), got 1.5"),
+    (["--algo", "episodes_per_update=0"], "episodes_per_update must be an integer >= 1, got 0"),
+    (["--env", "episode_length=1e9"], "--env episode_length: '1e9' is not a valid int"),
+    (["--env", "episode_length=1000000000"], "NavConfig: episode_length must be <= 16777216"),
+    (["--env", "n_trees=1000000"], "NavConfig: n_trees=1000000 is more than the 15625 trees a 100 m map holds"),
+    (["--env", "n_trees=-1"], "NavConfig: n_trees must be a non-negative integer, got -1"),
+    (["--env", f"terrain_seed={2**32}"], "NavConfig: terrain_seed must be <= 4294967295"),
+    (["--env", "terrain_grid=46341"], "NavConfig: terrain_grid must be >= 8 with terrain_grid\\*\\*2 <= 2147483647"),
+    (["--env", "start_yaw=inf"], "NavConfig: start_yaw must be a finite number of radians or None, got inf"),
+    (["--env", "goal_distance_range=10,inf"], "NavConfig: goal_distance_range must satisfy 0 < low <= high"),
+    (["--env", "max_speed=1e300"], "--env max_speed: '1e300' is not a valid float \\(beyond float32"),
+    (["--env", "elevation_map=/no/such/map.npy"], "elevation_map '/no/such/map.npy' is not a file"),
 ])
 def test_bad_input_names_the_bad_value(argv, message):
     with pytest.raises(ValueError, match=message):
@@ -241,6 +270,19 @@ def test_cli_writes_one_row_per_episode_and_resumed_runs_keep_their_wall_time(tm
     assert manifest["resumed_updates"][label] == 4 and manifest["config"]["run_keys"][label] == spec.key()
     assert manifest["train_wall_time_s"][label] == pytest.approx(result.wall_time_s, abs=1.0)
     assert float(summary[0]["train_wall_s"]) > 0
+
+
+def test_a_failing_evaluation_leaves_no_half_written_folder(tmp_path, shared, monkeypatch):
+    """Every output is computed (evaluation compiles) before the first file is written."""
+    spec, result, ckpt = shared
+
+    def broken(*args):
+        raise RuntimeError("evaluation broke")
+
+    monkeypatch.setattr(sweep, "evaluate", broken)
+    with pytest.raises(RuntimeError, match="evaluation broke"):
+        sweep.main([*ARGV, "--eval-episodes", "2", "--out", str(tmp_path / "out"), "--checkpoints", str(ckpt)])
+    assert not (tmp_path / "out").exists()
 
 
 def test_checkpoints_from_before_the_wall_time_field_still_restore(tmp_path, shared):

@@ -19,7 +19,8 @@ import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli
+from experiments.common.cli import experiment_cli, output_folder
+from experiments.common.provenance import refuse_dirty_tree
 
 TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
@@ -48,12 +49,10 @@ def readout_only(folder):
 
 def main(argv=None):
     args = parse_args(argv)
-    from experiments.common.cli import output_folder
-
+    refuse_dirty_tree(args.allow_dirty, output_folder(args, "ablation"))
     if args.readout_only:
         return readout_only(output_folder(args, "ablation"))
     from experiments.ablation import cells as c, readout
-    from experiments.common.cli import output_folder
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
     from experiments.paper.settings import checkpoint_dir
     from experiments.sweeps.programs import run_joint_programs

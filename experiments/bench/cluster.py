@@ -26,6 +26,8 @@ import sys
 import tempfile
 import time
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+
 ARGV = ["--methods", "htron", "--scenarios", "goal", "--preset", "literal", "--seeds", "0-1",
         "--env", "start_yaw=0,0.5,1,1.5", "episode_length=100", "--chunk", "10", "--jobs", "2"]
 GOALS = {"speedup_2_workers_min": 1.8, "overhead_vs_in_process_max": 0.10}
@@ -71,9 +73,10 @@ def main(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--updates", type=int, default=20, help="policy updates per program (default 20)")
     p.add_argument("--out", default=os.path.join("results", "bench", "cluster.json"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     if args.updates < 1:
         p.error(f"--updates must be >= 1, got {args.updates}")
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="bench-cluster-") as tmp:
         folders = {k: os.path.join(tmp, k) for k in ("in_process", "dask_1x1", "dask_2x1")}

@@ -23,6 +23,7 @@ import time
 
 from experiments.bench.subprocess_runner import REPO_ROOT
 from experiments.common.portable_compile import NATIVE_ENV, PORTABLE_XLA_FLAG
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 MARK = "@@COMPILE "
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
@@ -71,11 +72,12 @@ def main(argv=None):
     p.add_argument("--timeout", type=int, default=900, help="seconds a child may take")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--out", default=os.path.join("results", "bench", "compile.json"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     if args.updates < 1 or args.repeats < 1:
         raise SystemExit(f"--updates and --repeats must be at least 1, got {args.updates} and {args.repeats}")
     if args.child:
         return child(args.scenarios.split(","), args.updates, args.repeats)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t_start, load_before = time.time(), os.getloadavg()
     runs = {"native": [], "portable": []}
     for native in (True, False, False, True):

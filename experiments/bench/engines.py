@@ -42,6 +42,7 @@ import time
 import numpy as np
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
 from experiments.sweeps.runner import per_episode
 
@@ -63,7 +64,7 @@ def parse_args(argv=None):
     p.add_argument("--out", default=None, help=f"output folder (default {OUT_DIR}, {QUICK_OUT_DIR} with --quick)")
     p.add_argument("--readout-only", action="store_true",
                    help="run nothing: recompute the equivalence read-outs of <out>/engines.json's numbers")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     args.out = args.out or (QUICK_OUT_DIR if args.quick else OUT_DIR)
     return args
 
@@ -294,6 +295,7 @@ def readout_only(path):
 
 def main(argv=None):
     args = parse_args(argv)  # before the imports below (jax, matplotlib): --help stays instant
+    refuse_dirty_tree(args.allow_dirty, args.out)
     if args.readout_only:
         return readout_only(os.path.join(args.out, "engines.json"))
     from experiments.bench.engines_plot import plot

@@ -39,7 +39,8 @@ import sys
 import time
 
 from experiments.bench import kernels as bench_kernels, report as bench_report, subprocess_runner
-from experiments.common.provenance import atomic_write_json, device_description, manifest
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_json, device_description, manifest,
+                                           refuse_dirty_tree)
 
 TARGET_CALL_S = 2.0
 QUICK_CALL_S = 0.5
@@ -71,7 +72,7 @@ def parse_args(argv=None):
     p.add_argument("--only", default=None,
                    help="comma-separated subset of groups: " + ", ".join(g[0] for g in GROUPS))
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     if args.batches is None:
         args.batches = "1,8" if args.quick else "1,8,64,256,1024"
     try:
@@ -116,6 +117,7 @@ def main(argv=None):
     if args.worker is not None:
         worker_main(json.loads(args.worker))
         return
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t_start = time.perf_counter()
     load_before = list(os.getloadavg())
     groups = plan(args)

@@ -17,6 +17,7 @@ Every call ends in `block_until_ready`. On a machine whose JAX has no accelerato
 from __future__ import annotations
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 import argparse
 import statistics
@@ -40,7 +41,7 @@ def parse_args(argv=None):
     p.add_argument("--fig2-seeds", type=int, default=6, help="seeds per Fig. 2 program (default %(default)s, the paper's)")
     p.add_argument("--out", default=OUT, help="output JSON (default %(default)s)")
     p.add_argument("--allow-cpu", action="store_true", help="run without an accelerator (a smoke test of this code)")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     for name in ("steps", "repeats", "fig2_seeds"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
@@ -115,6 +116,7 @@ def main(argv=None):
               "it measures MJX on a GPU or TPU. Nothing written; run it on a machine with one "
               "(docs/reproducing.md, 'On a GPU').")
         return 0
+    refuse_dirty_tree(args.allow_dirty, args.out)
     from experiments.common.provenance import atomic_write_json, manifest
 
     t0 = time.perf_counter()

@@ -20,6 +20,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import jax
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 
 
@@ -63,7 +65,8 @@ def main(argv=None):
     p.add_argument("--updates", type=int, default=10, help="policy updates per timed call")
     p.add_argument("--seeds", type=int, default=6)
     p.add_argument("--out", default=os.path.join("results", "bench", "joint.json"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t_start, load_before = time.time(), os.getloadavg()
     threads = os.cpu_count() or 1
     rows, joints, joint_states = {}, [], []

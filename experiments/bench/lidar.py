@@ -28,6 +28,7 @@ import tempfile
 import time
 
 from experiments.common import provenance  # noqa: F401  (records the commit at process start)
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 
 def _cpu_s():
@@ -135,7 +136,8 @@ def main(argv=None):
     p.add_argument("--option", action="append", default=[], help="NAME=VALUE NavConfig override (repeatable)")
     p.add_argument("--out", default=os.path.join("results", "bench", "lidar.json"),
                    help="where the table and its manifest go (default results/bench/lidar.json)")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t_start = time.time()
 
     import jax

@@ -26,7 +26,7 @@ from experiments.bench import physics_suite as suite
 from experiments.bench.physics_model import CANDIDATES, DEFAULT_CANDIDATES, LEGACY
 from experiments.bench.physics_plot import plot
 from experiments.bench.physics_checks import scratch_folder
-from experiments.common.provenance import atomic_write_json, manifest
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 OUT_DIR = os.path.join("results", "physics")
 
@@ -41,7 +41,7 @@ def parse_args(argv=None):
     p.add_argument("--layouts", type=int, default=None, help="random calibrated layouts per scenario (default 6)")
     p.add_argument("--paper-backends", default="c,mjx", help="backends for the point-4 checks: c, mjx or c,mjx")
     p.add_argument("--out", default=None, help=f"output folder (default {OUT_DIR}, or results/quick/physics with --quick)")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     names = [n for n in args.candidates.split(",") if n]
     bad = [n for n in names if n not in CANDIDATES]
     if bad:
@@ -122,6 +122,7 @@ def summarise(motion, paper, rates):
 
 def main(argv=None):
     args = parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t0 = time.perf_counter()
     folder = scratch_folder()
     config = {"mode": "quick" if args.quick else "full", "candidates": {n: CANDIDATES[n].describe() for n in args.candidates},

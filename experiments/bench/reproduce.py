@@ -19,7 +19,7 @@ import argparse
 import json
 import os
 
-from experiments.common.provenance import atomic_write_json, manifest
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 TARGETS = {  # name -> (manifest path, seconds allowed, seconds aimed at)
     "fig2": ("results/fig2/manifest.json", 1200, 300),
@@ -120,7 +120,8 @@ def study_entry(root, allowed):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=OUT, help=f"where to write (default {OUT})")
-    args = parser.parse_args(argv)
+    args = add_allow_dirty_argument(parser).parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     previous = {}
     if os.path.exists(args.out):
         with open(args.out) as f:

@@ -31,6 +31,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+
 SMOKE = dict(seeds=(0, 1), episodes=4, eval_every=2, eval_episodes=2, episode_length=32,
              algo=(("batch_size", 32), ("hidden_sizes", (32, 32)), ("min_replay", 32)))
 BRAX_NUM_ENVS = 16  # the Brax run SACConfig's defaults stand for
@@ -47,7 +49,7 @@ def parse_args(argv=None):
     p.add_argument("--ours-only", action="store_true", help="skip Brax's SAC (our curve and speed only)")
     p.add_argument("--smoke", action="store_true", help="tiny sizes (2 seeds, 4 episodes of 32 steps, small networks)")
     p.add_argument("--out", default=os.path.join("results", "bench", "sac.json"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     args.episode_length, args.algo = None, ()
     if args.smoke:
         for k, v in SMOKE.items():
@@ -206,6 +208,7 @@ def main(argv=None):
     from experiments.common.provenance import atomic_write_json, manifest
 
     args = parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     t0 = time.time()
     spec = spec_of(args)
     curves, speed, configs = {}, {}, {}

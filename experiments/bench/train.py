@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 
 import envs
-from experiments.common.provenance import atomic_write_json, manifest
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 from experiments.paper.settings import METHODS  # the paper's methods; SAC's speed: make bench-sac
 from htron_jax.train import make_config, make_trainer
 
@@ -72,7 +72,8 @@ def main(argv=None):
     p.add_argument("--updates", type=int, default=2, help="policy updates (episodes) per timed training chunk")
     p.add_argument("--quick", action="store_true", help="batch 1 and 6, 100-step episodes: a smoke test")
     p.add_argument("--out", default=os.path.join("results", "bench", "train.json"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     batches = [1, 6] if args.quick else [int(b) for b in args.batches.split(",")]
     episode_length = 100 if args.quick else 300
     t0 = time.time()

@@ -31,7 +31,8 @@ import time
 import jax
 import numpy as np
 
-from experiments.common.provenance import atomic_savefig, atomic_write_csv, atomic_write_json, manifest
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_savefig, atomic_write_csv,
+                                           atomic_write_json, manifest, refuse_dirty_tree)
 from htron_jax import evaluate_action_fn, make_config, make_evaluate, make_trainer
 
 BRAX_STEPS_PER_TRAINING_STEP = 1024 * 5 * 32  # batch_size * unroll_length * num_minibatches
@@ -56,7 +57,7 @@ def parse_args(argv=None):
     parser.add_argument("--methods", nargs="+", default=["ours", "brax"], choices=["ours", "brax"])
     parser.add_argument("--out", default="results/compare_brax_ppo", help="output folder (default %(default)s)")
     parser.add_argument("--quick", action="store_true", help="budget 163840, 1 evaluation after init, seed 0")
-    args = parser.parse_args(argv)
+    args = add_allow_dirty_argument(parser).parse_args(argv)
     if args.quick:
         args.budget, args.evals, args.seeds = BRAX_STEPS_PER_TRAINING_STEP, 1, [0]
     return args
@@ -223,6 +224,7 @@ def _summary(rows):
 
 def main(argv=None):
     args = parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     started = time.time()
     env = make_env(args)
     shim_used = _restore_device_put_replicated() if "brax" in args.methods else False

@@ -35,6 +35,7 @@ import numpy as np
 
 import envs
 from envs.brax_training import wrap_fresh_layouts
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 EVAL_KEYS = ("episode_reward", "episode_success", "episode_reached_goal", "episode_reached_halfway",
              "episode_collisions", "episode_flips", "episode_goal_progress")
@@ -73,7 +74,7 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder (default results/brax_ppo/<env>; "
                                               "results/mjx/brax_ppo/<env> with --backend mjx)")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     for name in ("steps", "num_envs", "evals", "eval_episodes"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
@@ -147,13 +148,14 @@ def main(argv=None):
     from htron_jax.train import evaluate_action_fn
 
     args = parse_args(argv)
+    from experiments.common.backend import backend_folder
+
+    out = args.out or backend_folder(os.path.join("results", "brax_ppo", args.env), args.backend)
+    refuse_dirty_tree(args.allow_dirty, out)
     env = envs.make(args.env, preset=args.preset, backend=args.backend, **args.overrides)
     episode_length = env.config.episode_length
     settings = brax_settings(args, episode_length)
     fresh_layouts = has_random_layouts(env.config)
-    from experiments.common.backend import backend_folder
-
-    out = args.out or backend_folder(os.path.join("results", "brax_ppo", args.env), args.backend)
     t0 = time.time()
     progress = []
 

@@ -1,11 +1,14 @@
 """The flags every training experiment's CLI shares (the verdict, the ablation): --quick for a
 smoke test under results/quick/, --jobs for joint programs run at once, --out for the folder,
---backend for the physics engine (experiments/common/backend.py)."""
+--backend for the physics engine (experiments/common/backend.py), --allow-dirty to write under
+results/ from uncommitted code (experiments/common/provenance.py, refuse_dirty_tree)."""
 
 from __future__ import annotations
 
 import argparse
 import os
+
+from experiments.common.provenance import add_allow_dirty_argument
 
 
 def positive_int(text):
@@ -26,7 +29,7 @@ def experiment_parser(prog: str, description: str, target: str, quick_help: str)
     from experiments.common.backend import add_backend_argument
 
     add_backend_argument(p)
-    return p
+    return add_allow_dirty_argument(p)
 
 
 def experiment_cli(prog: str, description: str, target: str, quick_help: str, readout_help: str = ""):

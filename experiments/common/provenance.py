@@ -4,7 +4,9 @@ git state, package versions, the device and the command line.
 A crash (SIGKILL included) never leaves a half-written file: everything is written to a
 temporary file in the same folder and moved into place with `os.replace` (atomic on POSIX).
 A manifest holds no machine paths (repo-relative or nothing), so it reads the same on any
-checkout and can be committed.
+checkout and can be committed. A command that writes under results/ refuses to start on a
+tree with uncommitted code unless given --allow-dirty (refuse_dirty_tree), so every committed
+number comes from a commit.
 """
 
 from __future__ import annotations
@@ -21,9 +23,16 @@ import tempfile
 import time
 from importlib import metadata
 
+from experiments.common.fingerprint import tree_fingerprint
+from experiments.common.portable_compile import pool_threads
+
 PACKAGES = ("jax", "jaxlib", "brax", "mujoco", "mujoco-mjx", "flax", "optax", "numpy", "scipy", "matplotlib")
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-CODE_DIRS = ("envs", "htron_jax", "experiments")  # what "dirty" looks at
+CODE_DIRS = ("envs", "htron_jax", "experiments")
+CODE_PATHS = (*CODE_DIRS, "pyproject.toml")  # what "dirty" looks at: the code and its pinned dependencies
+# Under results/ but gitignored, never committed: smoke tests (--quick) and scratch, which may come
+# from uncommitted code (a smoke test of the very edits); every other folder of results/ may not.
+SCRATCH_RESULTS = ("results/quick", "results/_scratch")
 OUTSIDE = "<outside repo>"
 
 
@@ -81,18 +90,32 @@ def _git(*args):
     return subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, timeout=30)
 
 
-def git_state():
-    """(commit, dirty), (None, None) without git. Dirty: uncommitted changes to tracked files
-    under CODE_DIRS, or untracked (not ignored) .py files there: code a result may come from."""
+def _head_and_dirty_files():
+    """(commit, sorted repo-relative paths of uncommitted code), (None, None) without git. Uncommitted
+    code: tracked files under CODE_PATHS that differ from HEAD, or untracked (not ignored) .py files
+    under CODE_DIRS: code a result may come from."""
     try:
         head = _git("rev-parse", "HEAD")
         if head.returncode != 0:
             return None, None
-        changed = _git("diff", "--quiet", "HEAD", "--", *CODE_DIRS).returncode != 0
-        untracked = _git("ls-files", "--others", "--exclude-standard", "--", *(f"{d}/*.py" for d in CODE_DIRS))
-        return head.stdout.strip(), changed or bool(untracked.stdout.strip())
+        changed = _git("diff", "--name-only", "--relative", "-z", "HEAD", "--", *CODE_PATHS)
+        untracked = _git("ls-files", "-z", "--others", "--exclude-standard", "--", *(f"{d}/*.py" for d in CODE_DIRS))
     except (OSError, subprocess.SubprocessError):
         return None, None
+    failed = [f"<git failed: {r.stderr.strip()}>" for r in (changed, untracked) if r.returncode != 0]
+    files = {f for r in (changed, untracked) for f in r.stdout.split("\0") if f}
+    return head.stdout.strip(), failed + sorted(files)  # a failed git call counts as dirty: never a false "clean"
+
+
+def git_state():
+    """(commit, dirty), (None, None) without git; dirty: see _head_and_dirty_files."""
+    commit, files = _head_and_dirty_files()
+    return (None, None) if commit is None else (commit, bool(files))
+
+
+def dirty_files():
+    """The uncommitted code files (repo-relative, sorted), [] on a clean tree, None without git."""
+    return _head_and_dirty_files()[1]
 
 
 def git_commit(state=None) -> str:
@@ -137,6 +160,7 @@ def device_description(with_jax: bool = True):
         "processor": platform.processor() or platform.machine(),
         **cpu_model_and_isa(),
         "python": sys.version.split()[0],
+        "xla_pool_threads": pool_threads(),  # None: XLA's own choice, the CPU count (numbers then follow it)
     }
     if with_jax:
         import jax
@@ -187,11 +211,55 @@ def _inside_repo(path):
 # The code a process runs is the code on disk when it started: a commit made while a long run
 # is going must not be recorded as the commit that made its numbers.
 STARTED_AT = git_state()
+STARTED_CODE = tree_fingerprint(REPO_ROOT)  # the training code's digest, as checkpoint keys use it
 
 
 # How this process's training programs ran, one record per batch of programs (the engine, its
 # resources, each task's worker): experiments/sweeps/cluster.py appends, every manifest carries them.
 ENGINE_RUNS: list = []
+
+# Whether this process was started with --allow-dirty (refuse_dirty_tree sets it): every manifest
+# it writes then says `allow_dirty: true`, so an index of results can flag them.
+ALLOW_DIRTY = False
+
+
+def add_allow_dirty_argument(parser):
+    """--allow-dirty on an entry point's parser (returned, to chain); refuse_dirty_tree reads it."""
+    parser.add_argument("--allow-dirty", action="store_true",
+                        help="write under results/ even with uncommitted code (the manifest records allow_dirty: true)")
+    return parser
+
+
+def writes_results(path: str) -> bool:
+    """Whether `path` (as the process will open it, relative to the cwd) lies in this repo's results/,
+    outside SCRATCH_RESULTS: a file that may be committed as a result."""
+    real = os.path.realpath(path)
+
+    def inside(rel):
+        root = os.path.realpath(os.path.join(REPO_ROOT, rel))
+        return real == root or real.startswith(root + os.sep)
+
+    return inside("results") and not any(inside(d) for d in SCRATCH_RESULTS)
+
+
+def refuse_dirty_tree(allow_dirty: bool, *outputs: str):
+    """Exit with status 2 (a message, no traceback) before any work when one of `outputs` lies under
+    results/ (writes_results) and the tree has uncommitted code: a committed number must come from a
+    commit. --allow-dirty overrides it and is recorded in every manifest (ALLOW_DIRTY). Output
+    elsewhere (a test's tmp folder, results/quick/) is never refused. Call it after validating the
+    arguments (a bad value keeps its own message)."""
+    global ALLOW_DIRTY
+    ALLOW_DIRTY = bool(allow_dirty)
+    where = [portable(o) for o in outputs if writes_results(o)]
+    files = dirty_files() if where and not allow_dirty else None
+    if not files:
+        return
+    listing = "".join(f"\n  {f}" for f in files[:40])
+    listing += f"\n  ... and {len(files) - 40} more" if len(files) > 40 else ""
+    print(f"refusing to write {', '.join(where)}: uncommitted code in the tree (a result must "
+          f"come from a commit):{listing}\nCommit (or stash) them, or pass --allow-dirty (make: ALLOW_DIRTY=1) to "
+          "write anyway; the manifest then records allow_dirty: true.", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
@@ -207,6 +275,8 @@ def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
         "cwd": os.path.relpath(cwd, REPO_ROOT) if _inside_repo(cwd) else OUTSIDE,
         "git_commit": git_commit(state),
         "git_dirty": state[1],
+        "training_code": STARTED_CODE,
+        **({"allow_dirty": True} if ALLOW_DIRTY else {}),  # started with --allow-dirty
         "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "config": config,
         "seeds": list(seeds),

@@ -8,6 +8,7 @@ import sys
 import time
 
 from experiments import control as protocol
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 QUICK = dict(seeds=(0, 1, 2, 3), num_updates=40, chunk_updates=20, sigmas=(0.25,), deltas=(1.0, 20.0))
 
@@ -24,7 +25,7 @@ def parse_args(argv=None):
     p.add_argument("--start", nargs=2, type=float, default=(0.0, 0.0), metavar=("LOW", "HIGH"),
                    help="start distribution s0 ~ U[LOW, HIGH] (the paper does not state it; "
                         "default 0 0, the valley floor)")
-    return p.parse_args(argv)
+    return add_allow_dirty_argument(p).parse_args(argv)
 
 
 def main(argv=None):
@@ -43,6 +44,7 @@ def main(argv=None):
     parts = ["results"] + (["quick"] if args.quick else []) + ["control"]
     parts += [] if default_start else [f"start_{args.start[0]:g}_{args.start[1]:g}"]
     folder = args.out or os.path.join(*parts)
+    refuse_dirty_tree(args.allow_dirty, folder)
     os.makedirs(folder, exist_ok=True)
     # the env honours every delta of the grid
     env_options = dict(action_bound=max(settings["deltas"]), start_low=args.start[0], start_high=args.start[1])

@@ -18,6 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+
 VARIANTS = (  # (label, method, config overrides)
     ("htron (protocol)", "htron", {}),
     ("ABLATION htron, no clip (phi=1e9)", "htron", {"grad_clip": 1e9}),
@@ -50,7 +52,8 @@ def diagnose(env, method, overrides, seeds, num_updates):
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.control.diagnose", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", default=os.path.join("results", "control", "diagnosis"))
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
+    refuse_dirty_tree(args.allow_dirty, args.out)
     import envs
     from experiments import control as protocol
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest

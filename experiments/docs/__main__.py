@@ -1,4 +1,5 @@
-"""`python -m experiments.docs` (= `make docs`): rewrite the generated tables of README.md and docs/.
+"""`python -m experiments.docs` (= `make docs`): rewrite the generated tables of README.md and docs/,
+and the index of every committed result (docs/results-index.md).
 
 `--check` rewrites nothing and exits 1 naming each block that differs from the results files.
 """
@@ -6,6 +7,7 @@
 import argparse
 import sys
 
+from experiments.docs import results_index
 from experiments.docs.blocks import BLOCKS, LABELS
 from experiments.docs.render import run
 
@@ -14,7 +16,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m experiments.docs", description=__doc__)
     parser.add_argument("--check", action="store_true", help="compare only; exit 1 if a block is out of date")
     args = parser.parse_args(argv)
-    return run(BLOCKS, LABELS, check=args.check)
+    status = run(BLOCKS, LABELS, check=args.check)
+    for path in results_index.write(check=args.check):
+        print(("out of date: " if args.check else "rewrote: ") + path)
+        status = 1 if args.check else status
+    return status
 
 
 if __name__ == "__main__":

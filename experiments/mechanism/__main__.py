@@ -10,6 +10,8 @@ import sys
 import time
 
 from experiments import mechanism as protocol
+from experiments.common.cli import output_folder
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 
 # A smoke test: every scenario, 2 inits x 8 episodes of 50 steps per head and sigma.
 QUICK = dict(init_seeds=(0, 1), episodes=16, episode_length=50)
@@ -31,7 +33,7 @@ def parse_args(argv=None):
                    help="output folder (default results/mechanism, or results/quick/mechanism with --quick)")
     from experiments.common.backend import add_backend_argument
 
-    args = add_backend_argument(p).parse_args(argv)
+    args = add_allow_dirty_argument(add_backend_argument(p)).parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     return args
@@ -49,9 +51,8 @@ def main(argv=None):
     episodes = args.episodes or (QUICK["episodes"] if args.quick else protocol.EPISODES)
     per_seed = math.ceil(episodes / len(seeds))
     env_options = {"backend": args.backend, **({"episode_length": QUICK["episode_length"]} if args.quick else {})}
-    from experiments.common.cli import output_folder
-
     folder = output_folder(args, "mechanism")
+    refuse_dirty_tree(args.allow_dirty, folder)
     os.makedirs(folder, exist_ok=True)
 
     t0, rows, fractions, timings, lengths = time.time(), [], {}, {}, {}

@@ -20,6 +20,8 @@ from experiments.common import provenance  # noqa: F401  (records the commit at 
 import argparse
 import sys
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+
 TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 
 
@@ -29,7 +31,7 @@ def main(argv=None):
         from experiments.common.cli import compile_for_a_smoke_test
 
         compile_for_a_smoke_test()
-    from experiments.paper.settings import DEFAULT_PRESET, PRESETS
+    from experiments.paper.settings import DEFAULT_PRESET, PRESETS, out_dir
     from experiments.paper.train_all import default_jobs
 
     parser = argparse.ArgumentParser(prog="python -m experiments.paper", description=__doc__, allow_abbrev=False,
@@ -47,9 +49,12 @@ def main(argv=None):
     from experiments.common.backend import add_backend_argument
 
     add_backend_argument(parser)  # fig1 computes reward surfaces only: no engine, results/fig1/ always
-    args = parser.parse_args(argv)
+    args = add_allow_dirty_argument(parser).parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    folder = (out_dir("fig1", False) if args.target == "fig1"  # fig1 has no --quick size: results/fig1/ always
+              else out_dir(args.target, args.quick, args.preset, args.backend))
+    refuse_dirty_tree(args.allow_dirty, folder)
     if args.target in ("fig2", "fig3", "budget"):
         from experiments.paper.fig2_fig3 import figure_curves
 
@@ -67,9 +72,8 @@ def main(argv=None):
 
         fig4(args.quick, args.jobs, args.preset, args.backend)
     from experiments.common.reproduced import report
-    from experiments.paper.settings import out_dir
 
-    report(out_dir("fig1", False) if args.target == "fig1" else out_dir(args.target, args.quick, args.preset, args.backend))
+    report(folder)
 
 
 if __name__ == "__main__":

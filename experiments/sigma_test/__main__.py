@@ -18,7 +18,8 @@ import dataclasses
 import os
 import time
 
-from experiments.common.cli import experiment_cli
+from experiments.common.cli import experiment_cli, output_folder
+from experiments.common.provenance import refuse_dirty_tree
 
 FULL = dict(seeds=tuple(range(20)), updates=120, chunk=10, last=20)
 QUICK = dict(seeds=(0, 1), updates=4, chunk=2, last=2)
@@ -76,8 +77,7 @@ def make_specs(quick: bool, backend: str = "c") -> tuple:
 
 def main(argv=None):
     args = parse_args(argv)
-    from experiments.common.cli import output_folder
-
+    refuse_dirty_tree(args.allow_dirty, output_folder(args, "sigma"))
     if args.readout_only:
         return readout_only(output_folder(args, "sigma"))
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest

@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 from experiments.study.protocol import planner_axes, read_csv, readings, settings, slug, write_csv, write_manifest
 
 # ---- learning readings -----------------------------------------------------------------------
@@ -220,9 +221,10 @@ def main(argv=None):
     p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
     from experiments.common.backend import add_backend_argument
 
-    args = add_backend_argument(p).parse_args(argv)
+    args = add_allow_dirty_argument(add_backend_argument(p)).parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         p.error(f"--jobs must be >= 1, got {args.jobs}")
+    refuse_dirty_tree(args.allow_dirty, settings(args.quick, args.backend)["root"])
     t0 = time.time()
     if args.stage in ("planners", "all"):
         from experiments.study.planners import stage_planners

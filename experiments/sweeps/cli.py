@@ -51,6 +51,7 @@ from experiments.sweeps.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_con
 from envs.presets import preset_overrides
 from experiments.common.backend import DEFAULT_BACKEND, add_backend_argument, backend_folder, check_backend
 from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
 from htron_jax.config import check_action_bound
 from htron_jax.train import make_config
 
@@ -117,10 +118,8 @@ def parse_grid(args) -> Grid:
     clash = sorted({k for k, _ in algo} & {k for k, _ in env})
     if clash:
         raise ValueError(f"duplicate axes {clash} in both --algo and --env")
-    for option in ("updates", "chunk"):
-        v = getattr(args, option)
-        if v is None or v < 1:
-            raise ValueError(f"--{option} must be a positive integer, got {v}")
+    for option, low in (("updates", 1), ("chunk", 1), ("jobs", 1), ("eval_episodes", 0)):
+        g.check_count(f"--{option.replace('_', '-')}", getattr(args, option, low), low)
     if args.preset not in PRESETS:
         raise ValueError(f"--preset must be one of {sorted(PRESETS)}, got {args.preset!r}")
     backend = getattr(args, "backend", None)
@@ -152,6 +151,8 @@ def make_cells(grid: Grid) -> list:
                 cell = Cell(spec, fixed, 0)
                 try:
                     nav = NavConfig(scenario=scenario, **env_over).validate()
+                    if nav.elevation_map is not None and not os.path.isfile(nav.elevation_map):
+                        raise ValueError(f"elevation_map {nav.elevation_map!r} is not a file")
                     config = algo_config(method, nav.episode_length, grid.updates, dict(algo_over))
                     check_float_grid(config, floats)
                     check_action_bound(HtronNavEnv, np.asarray(dict(floats).get("action_bound", 0.0)))
@@ -276,7 +277,7 @@ def parser():
     p.add_argument("--separate", action="store_true",
                    help="one program per cell (default: cells that differ only in method and --algo values "
                         "share one joint program; the numbers are the same)")
-    return p
+    return add_allow_dirty_argument(p)
 
 
 class Command(NamedTuple):
@@ -296,11 +297,13 @@ def prepare(argv) -> Command:
     try:
         grid = parse_grid(args)
         cells = make_cells(grid)
-        if args.jobs < 1 or args.eval_episodes < 0:
-            raise ValueError(f"--jobs must be >= 1 and --eval-episodes >= 0, got {args.jobs}, {args.eval_episodes}")
+        out = args.out or default_out(grid)
+        for option, path in (("--out", out), ("--checkpoints", args.checkpoints)):
+            if path is not None and os.path.exists(path) and not os.path.isdir(path):
+                raise ValueError(f"{option} {path!r} exists and is not a folder")
     except ValueError as e:
         p.error(str(e))
-    return Command(list(argv), args, grid, cells, args.out or default_out(grid))
+    return Command(list(argv), args, grid, cells, out)
 
 
 def write_outputs(command: Command, results, programs, jobs, t0, **extra):
@@ -308,15 +311,18 @@ def write_outputs(command: Command, results, programs, jobs, t0, **extra):
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 
     argv, args, grid, cells, out = command
-    atomic_write_text(os.path.join(out, "episodes.csv"),
-                      per_episode_csv(grid, cells, [r.metrics for r in results], "episode"))
+    # all computed (evaluation compiles) before the first write: a failure leaves no half-written folder
+    episodes = per_episode_csv(grid, cells, [r.metrics for r in results], "episode")
     outputs = ["episodes.csv", "summary.csv"]
     evals = None
     if args.eval_episodes:
         evals = [evaluate(c, r, args.eval_episodes) for c, r in zip(cells, results)]
-        atomic_write_text(os.path.join(out, "eval.csv"), per_episode_csv(grid, cells, evals, "eval_episode"))
+        eval_csv = per_episode_csv(grid, cells, evals, "eval_episode")
         outputs.append("eval.csv")
     rows = summary_rows(grid, cells, results, evals)
+    atomic_write_text(os.path.join(out, "episodes.csv"), episodes)
+    if evals:
+        atomic_write_text(os.path.join(out, "eval.csv"), eval_csv)
     atomic_write_csv(os.path.join(out, "summary.csv"), rows)
     fmt = {k: [g.format_value(x) for x in v] for k, v in grid.algo + grid.env}
     atomic_write_json(os.path.join(out, "manifest.json"), manifest(
@@ -339,6 +345,7 @@ def main(argv=None):
     t0 = time.time()
     command = prepare(sys.argv[1:] if argv is None else list(argv))
     args = command.args
+    refuse_dirty_tree(args.allow_dirty, command.out)
     from experiments.sweeps.programs import train_cells
 
     results, programs = train_cells(command.cells, args.checkpoints or os.path.join(command.out, "checkpoints"),

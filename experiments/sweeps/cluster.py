@@ -72,6 +72,7 @@ def run_on_cluster(tasks, address: str):
     from distributed import Client, as_completed
     from tqdm import tqdm
 
+    from experiments.common.portable_compile import pool_threads
     from experiments.sweeps.cluster_worker import PinCpus, train_program
     from experiments.sweeps.process import xla_flags
     from experiments.sweeps.runner import code_fingerprint
@@ -84,8 +85,8 @@ def run_on_cluster(tasks, address: str):
         if not resources["workers"]:
             raise RuntimeError(f"the Dask cluster at {address} has no workers")
         client.register_plugin(PinCpus(), name="htron-pin-cpus")  # before any task starts JAX on a worker
-        futures = [client.submit(train_program, *job, code, xla_flags(), key=task_key(t.name, job[1]), pure=False, retries=0,
-                                 priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
+        futures = [client.submit(train_program, *job, code, xla_flags(), pool_threads(), key=task_key(t.name, job[1]),
+                                 pure=False, retries=0, priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
         name_of = {f.key: t.name for f, t in zip(futures, tasks)}
         bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep", file=sys.stderr,
                    dynamic_ncols=True, desc=f"dask ({resources['workers']} workers)")

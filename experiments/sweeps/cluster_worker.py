@@ -11,14 +11,16 @@ from typing import Optional
 
 from distributed import WorkerPlugin, get_worker
 
+from experiments.common.portable_compile import pool_threads
 from experiments.sweeps.process import process_cpus, xla_flags
 
 
-def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list):
+def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list,
+                  driver_pool_threads: Optional[int] = None):
     """(SweepResults of one program, where it ran): the cluster task. Trains `specs` (a joint
-    program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code and the
-    XLA flags, which must be the driver's (`code`, its fingerprint; `driver_xla_flags`), or the
-    numbers could differ."""
+    program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code, the
+    XLA flags and XLA's pool size, which must be the driver's (`code`, its fingerprint;
+    `driver_xla_flags`; `driver_pool_threads`), or the numbers could differ."""
     from experiments.sweeps.joint import run_joint_sweep
     from experiments.sweeps.runner import code_fingerprint, run_sweep
 
@@ -28,6 +30,9 @@ def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: 
     if xla_flags() != driver_xla_flags:
         raise RuntimeError(f"worker {socket.gethostname()} has XLA_FLAGS {xla_flags()}, the driver "
                            f"{driver_xla_flags}: start the workers with the driver's XLA_FLAGS")
+    if pool_threads() != driver_pool_threads:
+        raise RuntimeError(f"worker {socket.gethostname()} sizes XLA's thread pool {pool_threads()}, the driver "
+                           f"{driver_pool_threads} (experiments/common/portable_compile.py): start both the same way")
     cpus = process_cpus()  # PinCpus confined the process when the worker joined
     t0 = time.time()
     if kind == "joint":
@@ -54,10 +59,9 @@ def claim_cpus(worker) -> list:
 
     A worker named by an integer i with n threads (a LocalCluster's, or `dask worker --name i`)
     takes CPUs [i n, (i + 1) n) of the affinity it started with; any other keeps that affinity
-    (SLURM's cgroup, `taskset`). JAX's backend starts first, so XLA sizes its thread pool by the
-    affinity the worker started with, as the in-process engine does on that machine: XLA's CPU
-    numbers depend on that pool's size (a sweep on 1 CPU differs from one on 2 in the 6th digit,
-    measured), and the cluster must give the in-process bytes. Its threads then share the worker's CPUs."""
+    (SLURM's cgroup, `taskset`). JAX's backend starts first; its thread pool has the fixed size
+    of experiments/common/portable_compile.py whatever the CPUs (the numbers depend on that size,
+    not on the CPUs), and its threads then share the worker's CPUs."""
     import jax
 
     jax_module = sys.modules.get("jax._src.xla_bridge")
@@ -74,7 +78,7 @@ def claim_cpus(worker) -> list:
             except OSError:  # a thread that ended meanwhile
                 pass
         PINNED["pinned"] = True
-    PINNED["xla_pool_cpus"] = len(mine)
+    PINNED["xla_pool_cpus"] = pool_threads() or len(mine)
     return process_cpus()
 
 

@@ -13,12 +13,17 @@ a bare `tuple` from its default). Every error names the option, the field and th
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import typing
 
 TUPLE_SEPARATORS = (";", "/")
 _TRUE, _FALSE = ("true", "yes", "1"), ("false", "no", "0")
+INT32_MAX = 2**31 - 1  # jax (x64 off) holds counts in int32: update_step, episode indices
+MAX_SEED = 2**32 - 1  # jax.random.PRNGKey keeps 32 bits of a seed: seed 2**32 would train seed 0's run again
+MAX_SEEDS = 100_000  # a typo guard (0-1000000 for 0-100): no sweep vmaps more; checked before a range expands
+FLOAT32_MAX = 3.4028234663852886e38  # numpy.finfo(numpy.float32).max: jax computes in float32, past it is inf
 
 
 def _split(text: str, seps) -> list:
@@ -37,20 +42,33 @@ def parse_seeds(tokens, option: str = "--seeds") -> tuple:
                     lo, hi = (int(p) for p in piece.split("-", 1))
                     if hi < lo:
                         raise ValueError
-                    seeds.extend(range(lo, hi + 1))
                 else:
-                    seeds.append(int(piece))
+                    lo = hi = int(piece)
             except ValueError:
                 raise ValueError(f"{option}: {piece!r} is not a seed or a range low-high "
                                  "(non-negative integers, e.g. 0-19 or 0,3,7)") from None
-            if seeds and seeds[-1] < 0:
+            if lo < 0:
                 raise ValueError(f"{option}: seeds must be non-negative, got {piece!r}")
+            if hi > MAX_SEED:
+                raise ValueError(f"{option}: seeds must be <= {MAX_SEED} (a PRNG key holds 32 bits), got {piece!r}")
+            if len(seeds) + hi - lo + 1 > MAX_SEEDS:
+                raise ValueError(f"{option}: more than {MAX_SEEDS} seeds (at {piece!r}); a typo in a range?")
+            seeds.extend(range(lo, hi + 1))
     if not seeds:
         raise ValueError(f"{option}: empty grid, give at least one seed (e.g. 0-5)")
-    duplicates = sorted({s for s in seeds if seeds.count(s) > 1})
+    counts = collections.Counter(seeds)
+    duplicates = sorted(s for s, n in counts.items() if n > 1)
     if duplicates:
         raise ValueError(f"{option}: seed(s) {duplicates} given more than once")
     return tuple(seeds)
+
+
+def check_count(option: str, value, low: int):
+    """An integer flag's value in [low, INT32_MAX], else a ValueError naming the flag."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{option} must be a {'positive' if low else 'non-negative'} integer, got {value}")
+    if value > INT32_MAX:
+        raise ValueError(f"{option} must be <= {INT32_MAX} (an int32), got {value}")
 
 
 def parse_floats(tokens, option: str) -> tuple:
@@ -61,8 +79,9 @@ def parse_floats(tokens, option: str) -> tuple:
                 values.append(float(piece))
             except ValueError:
                 raise ValueError(f"{option}: {piece!r} is not a number") from None
-            if not math.isfinite(values[-1]) or values[-1] <= 0:
-                raise ValueError(f"{option}: values must be positive finite numbers, got {piece!r}")
+            if not math.isfinite(values[-1]) or not 0 < values[-1] <= FLOAT32_MAX:
+                raise ValueError(f"{option}: values must be positive finite numbers, got {piece!r} "
+                                 f"(float32: at most {FLOAT32_MAX:.3g})")
     if not values:
         raise ValueError(f"{option}: empty grid, give at least one value")
     if len(set(values)) != len(values):
@@ -109,7 +128,7 @@ def is_tuple_field(tp) -> bool:
 def parse_value(text: str, tp, default, where: str):
     """One value of a field of type `tp` from its command-line text."""
     inner, optional = _optional(tp)
-    text = text.strip()
+    text, why = text.strip(), ""
     if optional and text.lower() == "none":
         return None
     try:
@@ -121,7 +140,9 @@ def parse_value(text: str, tp, default, where: str):
             return int(text)
         if inner is float:
             value = float(text)
-            if math.isnan(value):
+            if math.isfinite(value) and abs(value) > FLOAT32_MAX:
+                why = f" (beyond float32's +-{FLOAT32_MAX:.3g}: jax would make it inf)"
+            if math.isnan(value) or why:
                 raise ValueError
             return value
         if inner is str:
@@ -141,7 +162,7 @@ def parse_value(text: str, tp, default, where: str):
     except ValueError:
         name = "tuple" if is_tuple_field(inner) else getattr(inner, "__name__", str(inner))
         raise ValueError(f"{where}: {text!r} is not a valid {name}"
-                         + (" (or None)" if optional else "")
+                         + (" (or None)" if optional else "") + why
                          + (f" (expected {len(_tuple_element_types(inner, default))} comma-separated numbers)"
                             if is_tuple_field(inner) and _tuple_element_types(inner, default)[-1] is not Ellipsis
                             else "")) from None

@@ -27,7 +27,7 @@ from flax import serialization
 
 import envs
 from experiments.common.provenance import atomic_write_bytes
-from experiments.sweeps.fingerprint import tree_fingerprint
+from experiments.common.fingerprint import tree_fingerprint
 from experiments.sweeps.process import xla_flags
 from htron_jax.train import make_config, make_trainer
 

@@ -20,7 +20,8 @@ import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli
+from experiments.common.cli import experiment_cli, output_folder
+from experiments.common.provenance import refuse_dirty_tree
 
 OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv"]
 
@@ -66,9 +67,8 @@ def readout_only(folder):
 
 def main(argv=None):
     args = parse_args(argv)
-    from experiments.common.cli import output_folder
-
     folder = output_folder(args, "verdict")
+    refuse_dirty_tree(args.allow_dirty, folder)
     if args.readout_only:
         return readout_only(folder)
     from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
