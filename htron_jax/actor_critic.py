@@ -18,8 +18,9 @@ from htron_jax.advantages import generalized_advantages, masked_mean
 from htron_jax.config import AlgorithmConfig, check_interval, check_positive
 from htron_jax.distributions import Distribution, get_distribution
 from htron_jax.networks import make_policy_network, make_value_network
+from htron_jax.policies import fixed_scale_policy
 from htron_jax.rollout import check_env, make_policy_fn
-from htron_jax.train_state import Algorithm, TrainState, assemble_algorithm, fresh_train_state
+from htron_jax.train_state import Algorithm, FixedScaleTrainState, assemble_algorithm, fresh_train_state
 
 
 class ActorCriticConfig(AlgorithmConfig):
@@ -86,18 +87,20 @@ def make_actor_critic(env, config: ActorCriticConfig, episode_length: int, make_
         params = {"policy": nets.policy.init(policy_rng, dummy_obs), "value": nets.value.init(value_rng, dummy_obs)}
         return fresh_train_state(params, policy_update.optimizer, sigma, rng, policy_update.optimized)
 
-    def act(state: TrainState):
+    def act(state: FixedScaleTrainState):
         return make_policy_fn(
             nets.policy, nets.distribution, state.params["policy"], state.sigma, nets.value, state.params["value"]
         )
 
-    def learn_step(state: TrainState, transitions, final_env_state, rng):
+    def learn_step(state: FixedScaleTrainState, transitions, final_env_state, rng):
         last_value = value_of(nets.value, state.params["value"], final_env_state.obs)
         advantages, targets = generalized_advantages(transitions, last_value, config.gamma, config.gae_lambda)
         batch = Batch(obs=transitions.obs, action=transitions.action, old_log_prob=transitions.log_prob,
                       advantage=advantages, mask=transitions.valid, target=targets)
         batch = jax.tree_util.tree_map(lambda x: x.reshape((batch_size,) + x.shape[2:]), batch)
-        return policy_update.step(state, batch, rng)
+        params, opt_state, diagnostics = policy_update.step(state, batch, rng)
+        return state.replace(params=params, opt_state=opt_state), diagnostics
 
     return assemble_algorithm(env, init, nets.policy, act, learn_step, config.episodes_per_update, episode_length,
-                              config.action_bound, learn_uses_rng=policy_update.uses_rng)
+                              config.action_bound, policy_update.uses_rng, *fixed_scale_policy(nets.policy,
+                                                                                               nets.distribution))

@@ -2,10 +2,13 @@
 
 For deployment (e.g. on the robot) the policy acts deterministically: the action is the
 network's mean, projected onto ||a||_inf <= delta exactly as during training
-(rollout.project_inf_norm: clip, NaN -> 0). SAC's policy (sac.SquashedGaussianPolicy) acts
-with tanh of its Gaussian's mean, the action its evaluation takes, then the same projection.
+(rollout.project_inf_norm: clip, NaN -> 0): the action of the algorithm's
+`make_policy(policy_params, deterministic=True)`, whose layers its `numpy_layers` gives (SAC: tanh
+of its Gaussian's mean).
 Weights can be saved to / loaded from .npz.
 """
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,17 +59,18 @@ class NumpyPolicy:
             return cls(layers, float(data["action_bound"]), activation, squash)
 
 
-def export_policy(policy_params, action_bound=1.0, activation=None) -> NumpyPolicy:
-    """policy_params: the flax params of networks.MLP (train_state.params['policy']), or of SAC's
-    squashed policy (its MLP under 'torso', 2 x action_size outputs: the mean's half is kept).
-    `activation`: the hidden layers' (config.activation for SAC); None: the default of the network's
-    kind, tanh for the paper's methods and relu for SAC."""
-    p = policy_params["params"] if "params" in policy_params else policy_params
-    squash = "torso" in p
-    p = p["torso"] if squash else p
-    hidden = sorted((k for k in p if k.startswith("hidden_")), key=lambda k: int(k.split("_")[1]))
-    layers = [(np.asarray(p[k]["kernel"]), np.asarray(p[k]["bias"])) for k in hidden + ["out"]]
-    if squash:  # SquashedGaussianPolicy.gaussian: the first half of the outputs is the mean
-        w, b = layers[-1]
-        layers[-1] = (w[:, : w.shape[1] // 2], b[: b.shape[0] // 2])
-    return NumpyPolicy(layers, action_bound, activation or ("relu" if squash else "tanh"), squash)
+class NumpyLayers(NamedTuple):
+    """A policy's deterministic action as numpy layers: what an algorithm's `numpy_layers` gives."""
+
+    layers: list  # [(kernel, bias), ...], input layer first
+    activation: str  # the hidden layers'
+    squash: bool  # tanh on the output (SAC)
+
+
+def export_policy(algorithm, policy_params, action_bound=None) -> NumpyPolicy:
+    """The numpy policy of a trained run: `algorithm` is its train_state.Algorithm (trainer.algorithm),
+    `policy_params` its `algorithm.policy_params(train_state)`; `action_bound` defaults to the one it
+    trained with. Acts as `algorithm.make_policy(policy_params, deterministic=True)`, then projects."""
+    layers = algorithm.numpy_layers(policy_params)
+    bound = algorithm.action_bound if action_bound is None else action_bound
+    return NumpyPolicy(layers.layers, float(bound), layers.activation, layers.squash)

@@ -1,4 +1,5 @@
-"""The one network architecture every algorithm uses (paper Sec. 4: identical networks for all methods).
+"""The networks: one MLP, which the paper's six methods share (paper Sec. 4: identical networks for
+all methods) and SAC builds its own networks from (relu, Brax's init; htron_jax/sac.py).
 
 An MLP with `hidden_sizes` tanh layers (default two of 64, a common choice for small
 continuous-control policies; the paper gives no sizes). The policy network outputs the action
@@ -46,7 +47,8 @@ def pytorch_uniform(fan_in: int):
 
 
 class MLP(nn.Module):
-    """tanh MLP; layers are named hidden_0, hidden_1, ..., out (export.py relies on the names)."""
+    """An MLP (tanh or relu hidden layers); layers are named hidden_0, hidden_1, ..., out (mlp_layers
+    reads them). `out_gain` and the hidden layers' sqrt(2) scale the "scaled" init only."""
 
     hidden_sizes: Sequence[int]
     out_size: int
@@ -78,3 +80,10 @@ def make_policy_network(action_size: int, hidden_sizes: Sequence[int] = DEFAULT_
 def make_value_network(hidden_sizes: Sequence[int] = DEFAULT_HIDDEN_SIZES, network_init="scaled") -> MLP:
     """obs [..., obs_size] -> value [..., 1] (squeeze the last axis at the call site)."""
     return MLP(hidden_sizes=tuple(hidden_sizes), out_size=1, out_gain=1.0, network_init=network_init)
+
+
+def mlp_layers(params) -> list:
+    """[(kernel, bias), ...] of an MLP's params, input layer first (what export.NumpyPolicy evaluates)."""
+    p = params["params"] if "params" in params else params
+    hidden = sorted((k for k in p if k.startswith("hidden_")), key=lambda k: int(k.split("_")[1]))
+    return [(np.asarray(p[k]["kernel"]), np.asarray(p[k]["bias"])) for k in hidden + ["out"]]

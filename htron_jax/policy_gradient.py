@@ -22,8 +22,9 @@ from flax import struct
 from htron_jax.config import AlgorithmConfig, check_choice, check_interval, check_positive
 from htron_jax.distributions import get_distribution
 from htron_jax.networks import make_policy_network
+from htron_jax.policies import fixed_scale_policy
 from htron_jax.rollout import check_env, make_policy_fn
-from htron_jax.train_state import Algorithm, TrainState, assemble_algorithm, fresh_train_state
+from htron_jax.train_state import Algorithm, FixedScaleTrainState, assemble_algorithm, fresh_train_state
 
 RETURN_NORMALISATIONS = ("none", "per_episode")
 NORMALISATION_EPS = 1e-8  # added to the std, so a constant reward-to-go gives zeros, not NaN
@@ -106,10 +107,10 @@ def make_policy_gradient(env, config: PolicyGradientConfig, episode_length: int,
         params = {"policy": policy.init(init_rng, jnp.zeros((1, obs_size)))}
         return fresh_train_state(params, optimizer, sigma, rng)
 
-    def act(state: TrainState):
+    def act(state: FixedScaleTrainState):
         return make_policy_fn(policy, distribution, state.params["policy"], state.sigma)
 
-    def learn_step(state: TrainState, transitions, final_env_state, rng):
+    def learn_step(state: FixedScaleTrainState, transitions, final_env_state, rng):
         del final_env_state  # Monte-Carlo returns: no bootstrap
         weights, diagnostics = step_weights(rng, transitions)
         normalise_mask = None
@@ -126,8 +127,8 @@ def make_policy_gradient(env, config: PolicyGradientConfig, episode_length: int,
         params = optax.apply_updates(state.params, updates)
         diagnostics["train/surrogate"] = loss
         diagnostics["train/grad_inf_norm"] = optax.tree_utils.tree_max(jax.tree_util.tree_map(jnp.abs, grads))  # before the phi clip
-        return params, opt_state, diagnostics
+        return state.replace(params=params, opt_state=opt_state), diagnostics
 
     return assemble_algorithm(env, init, policy, act, learn_step, config.episodes_per_update, episode_length,
-                              config.action_bound, learn_uses_rng=weights_use_rng)
+                              config.action_bound, weights_use_rng, *fixed_scale_policy(policy, distribution))
 

@@ -18,7 +18,7 @@ from flax import struct
 from htron_jax.actor_critic import ActorCriticConfig, Batch, PolicyUpdate, make_actor_critic, value_loss, value_of
 from htron_jax.advantages import masked_mean, masked_normalize
 from htron_jax.config import check_interval, check_non_negative, check_positive, check_positive_int
-from htron_jax.train_state import Algorithm, TrainState
+from htron_jax.train_state import Algorithm, FixedScaleTrainState
 
 
 class PPOConfig(ActorCriticConfig):
@@ -82,7 +82,7 @@ def ppo_update(config: PPOConfig, nets, batch_size: int) -> PolicyUpdate:
         }
         return policy_loss + config.vf_coef * v_loss, diagnostics
 
-    def step(state: TrainState, batch: Batch, rng):
+    def step(state: FixedScaleTrainState, batch: Batch, rng):
         def epoch(carry, rng):
             def minibatch_step(carry, minibatch):
                 params, opt_state = carry

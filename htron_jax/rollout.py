@@ -230,6 +230,17 @@ def from_action_fn(action_fn) -> ActFn:
     return act
 
 
+def from_policy(policy) -> ActFn:
+    """Lift a policy of the contract, `policy(obs [n, obs_size], rng) -> action [n, a]` (an
+    algorithm's make_policy), to an ActFn for evaluation: no log-prob or value."""
+
+    def act(rng, state):
+        no_value = jnp.zeros(state.obs.shape[:-1])
+        return policy(state.obs, rng), no_value, no_value
+
+    return act
+
+
 def make_policy_fn(policy_network, distribution, policy_params, sigma, value_network=None, value_params=None) -> ActFn:
     """The ActFn of a learned policy: sample a ~ D(mean(s), sigma), its log-prob, and V(s)."""
 

@@ -18,11 +18,12 @@ One engine update:
      with the untrained policy.
 A time-out (the rollout's `truncated`) bootstraps from the true next observation, which the
 rollout keeps. Brax's auto-reset has lost it, so Brax drops those steps from the critic loss.
-The fixed `sigma` of init(rng, sigma) is the other methods' policy scale. SAC learns its own
-scale, so sigma is accepted and ignored: a sweep over sigmas stays valid (its runs are equal).
+The `sigma` of init(rng, sigma) is the other methods' fixed policy scale. SAC learns its own, so
+its state has no sigma and init ignores the argument: a sweep over sigmas stays valid (its runs
+are equal).
 """
 
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, NamedTuple, Optional, Sequence
 
 import flax.linen as nn
 import jax
@@ -35,12 +36,12 @@ from htron_jax import replay
 from htron_jax.config import (AlgorithmConfig, check_choice, check_interval, check_positive,
                               check_positive_int)
 from htron_jax.distributions import gaussian_log_prob
-from htron_jax.networks import ACTIVATIONS, MLP
+from htron_jax.export import NumpyLayers
+from htron_jax.networks import ACTIVATIONS, MLP, mlp_layers
 from htron_jax.rollout import check_env
 from htron_jax.train_state import Algorithm, TrainState, assemble_algorithm
 
 MIN_STD = 0.001  # added to softplus(raw scale), as Brax's NormalTanhDistribution
-LOSSES = ("train/critic_loss", "train/actor_loss", "train/alpha_loss")
 
 
 class SACConfig(AlgorithmConfig):
@@ -165,7 +166,7 @@ def sample_action(policy, policy_params, obs, rng):
 
 @struct.dataclass
 class SACTrainState(TrainState):
-    """TrainState plus what only an off-policy learner carries."""
+    """TrainState plus what only an off-policy learner carries (no fixed scale: SAC learns its own)."""
 
     target_q: Any  # polyak average of params['q']
     buffer: replay.ReplayBuffer
@@ -186,8 +187,20 @@ def replay_rows(transitions, final_obs):
     return flat, transitions.valid.reshape(-1)
 
 
-def make_losses(policy, q, config: SACConfig, target_entropy):
-    """Brax's three SAC losses (brax/training/agents/sac/losses.py) on a batch of replay rows."""
+class Losses(NamedTuple):
+    """Brax's three SAC losses (brax/training/agents/sac/losses.py), in the order a gradient step
+    takes them; each is reported as the metric `train/<name>_loss`."""
+
+    alpha: Callable  # (log_alpha, policy_params, batch, rng)
+    critic: Callable  # (q_params, policy_params, target_q, alpha, batch, rng)
+    actor: Callable  # (policy_params, q_params, alpha, batch, rng)
+
+
+LOSS_METRICS = {name: f"train/{name}_loss" for name in Losses._fields}
+
+
+def make_losses(policy, q, config: SACConfig, target_entropy) -> Losses:
+    """The three losses on a batch of replay rows."""
 
     def alpha_loss(log_alpha, policy_params, batch, rng):
         _, log_prob = sample_action(policy, policy_params, batch["obs"], rng)
@@ -203,7 +216,7 @@ def make_losses(policy, q, config: SACConfig, target_entropy):
         action, log_prob = sample_action(policy, policy_params, batch["obs"], rng)
         return jnp.mean(alpha * log_prob - jnp.min(q.apply(q_params, batch["obs"], action), axis=-1))
 
-    return alpha_loss, critic_loss, actor_loss
+    return Losses(alpha=alpha_loss, critic=critic_loss, actor=actor_loss)
 
 
 def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
@@ -214,9 +227,10 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
     capacity = replay_capacity(config, episode_length)
     optimizers = {"policy": optax.adam(config.learning_rate), "q": optax.adam(config.learning_rate),
                   "log_alpha": optax.adam(alpha_learning_rate(config))}
-    alpha_loss, critic_loss, actor_loss = make_losses(policy, q, config, config.target_entropy_per_action_dim * action_size)
+    losses = make_losses(policy, q, config, config.target_entropy_per_action_dim * action_size)
 
-    def init(rng, sigma):  # sigma is kept in the state but never used: SAC learns its own scale
+    def init(rng, sigma):  # sigma, the other methods' fixed scale, is ignored: SAC learns its own
+        del sigma
         rng, policy_rng, q_rng = jax.random.split(rng, 3)
         obs, action = jnp.zeros((1, obs_size)), jnp.zeros((1, action_size))
         params = {"policy": policy.init(policy_rng, obs), "q": q.init(q_rng, obs, action),
@@ -224,7 +238,7 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
         row = dict(obs=jnp.zeros(obs_size), action=jnp.zeros(action_size), reward=jnp.zeros(()),
                    discount=jnp.zeros(()), next_obs=jnp.zeros(obs_size))
         return SACTrainState(params=params, opt_state={k: opt.init(params[k]) for k, opt in optimizers.items()},
-                             sigma=jnp.asarray(sigma, jnp.float32), rng=rng, update_step=jnp.zeros((), jnp.int32),
+                             rng=rng, update_step=jnp.zeros((), jnp.int32),
                              target_q=params["q"], buffer=replay.init_buffer(row, capacity),
                              grad_steps=jnp.zeros((), jnp.int32))
 
@@ -241,10 +255,10 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
             sample_rng, alpha_rng, critic_rng, actor_rng = jax.random.split(rng, 4)
             batch = replay.sample(buffer, sample_rng, config.batch_size)
             alpha = jnp.exp(params["log_alpha"])
-            l_alpha, g_alpha = jax.value_and_grad(alpha_loss)(params["log_alpha"], params["policy"], batch, alpha_rng)
-            l_critic, g_q = jax.value_and_grad(critic_loss)(params["q"], params["policy"], target_q, alpha, batch,
-                                                            critic_rng)
-            l_actor, g_policy = jax.value_and_grad(actor_loss)(params["policy"], params["q"], alpha, batch, actor_rng)
+            l_alpha, g_alpha = jax.value_and_grad(losses.alpha)(params["log_alpha"], params["policy"], batch, alpha_rng)
+            l_critic, g_q = jax.value_and_grad(losses.critic)(params["q"], params["policy"], target_q, alpha, batch,
+                                                              critic_rng)
+            l_actor, g_policy = jax.value_and_grad(losses.actor)(params["policy"], params["q"], alpha, batch, actor_rng)
             grads = {"policy": g_policy, "q": g_q, "log_alpha": g_alpha}
             new_params, new_opt_state = {}, {}
             for k, opt in optimizers.items():
@@ -252,8 +266,9 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
                 new_params[k] = optax.apply_updates(params[k], updates)
             target_q = jax.tree_util.tree_map(lambda t, p: (1.0 - config.tau) * t + config.tau * p,
                                               target_q, new_params["q"])
-            losses = dict(zip(LOSSES, (l_critic, l_actor, l_alpha)), **{"train/alpha": jnp.exp(new_params["log_alpha"])})
-            return (new_params, new_opt_state, target_q), losses
+            values = Losses(alpha=l_alpha, critic=l_critic, actor=l_actor)._asdict()
+            reported = {LOSS_METRICS[name]: v for name, v in values.items()}
+            return (new_params, new_opt_state, target_q), dict(reported, **{"train/alpha": jnp.exp(new_params["log_alpha"])})
 
         return step
 
@@ -262,18 +277,36 @@ def make_algorithm(env, config: SACConfig, episode_length: int) -> Algorithm:
         carry = (state.params, state.opt_state, state.target_q)
 
         def train():
-            carry_out, losses = jax.lax.scan(grad_step(buffer), carry, jax.random.split(rng, steps_per_update))
-            return carry_out, {k: v.mean() for k, v in losses.items()}
+            carry_out, reported = jax.lax.scan(grad_step(buffer), carry, jax.random.split(rng, steps_per_update))
+            return carry_out, {k: v.mean() for k, v in reported.items()}
 
         def wait():  # buffer not ready: no step, losses reported as 0 (train/grad_steps shows it)
-            zeros = {k: jnp.zeros((), jnp.float32) for k in LOSSES}
+            zeros = {k: jnp.zeros((), jnp.float32) for k in LOSS_METRICS.values()}
             return carry, dict(zeros, **{"train/alpha": jnp.exp(state.params["log_alpha"])})
 
         ready = buffer.size >= config.min_replay  # vmapped over seeds, cond runs both branches and selects
         (params, opt_state, target_q), diagnostics = jax.lax.cond(ready, train, wait)
         grad_steps = state.grad_steps + ready.astype(jnp.int32) * steps_per_update
         diagnostics.update({"train/grad_steps": grad_steps, "train/replay_size": buffer.size})
-        return params, opt_state, diagnostics, {"buffer": buffer, "target_q": target_q, "grad_steps": grad_steps}
+        return state.replace(params=params, opt_state=opt_state, target_q=target_q, buffer=buffer,
+                             grad_steps=grad_steps), diagnostics
+
+    def policy_params(state: SACTrainState):
+        return {"network": state.params["policy"]}
+
+    def make_policy(params, deterministic: bool):
+        def act(obs, rng):
+            if deterministic:
+                return policy.apply(params["network"], obs)
+            return sample_action(policy, params["network"], obs, rng)[0]
+
+        return act
+
+    def numpy_layers(params):
+        layers = mlp_layers(params["network"]["params"]["torso"])
+        w, b = layers[-1]  # SquashedGaussianPolicy.gaussian: the first half of the outputs is the mean
+        layers[-1] = (w[:, : w.shape[1] // 2], b[: b.shape[0] // 2])
+        return NumpyLayers(layers, config.activation, squash=True)
 
     return assemble_algorithm(env, init, policy, act, learn_step, config.episodes_per_update, episode_length,
-                              config.action_bound, learn_uses_rng=True)
+                              config.action_bound, True, policy_params, make_policy, numpy_layers)

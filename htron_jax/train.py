@@ -1,4 +1,4 @@
-"""Training API shared by every algorithm, and the registry of methods by name.
+"""Training API shared by every algorithm; the methods by name are htron_jax/registry.py's.
 
     trainer = make_trainer(env, make_config('htron', num_updates=100))   # episode length: the env's
     state = trainer.init(rng, sigma)                         # pure
@@ -22,31 +22,19 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 
-from htron_jax import htron, ppo, reinforce, sac, trpo
+from htron_jax import registry
 from htron_jax.config import check_action_bound, resolve_episode_length
 from htron_jax.rollout import collect_episodes, episode_metrics, from_action_fn
 from htron_jax.train_state import TrainState, lockstep_update
 
 DEFAULT_SIGMA = 0.25  # the paper trains every method with sigma = 0.25 (Fig. 2), 0.5 in Fig. 3
 
-# method name -> (algorithm module, default config)
-METHODS = {
-    "htron": (htron, htron.HTRONConfig()),
-    "reinforce": (reinforce, reinforce.ReinforceConfig()),
-    "ppo": (ppo, ppo.PPOConfig()),
-    "trpo": (trpo, trpo.TRPOConfig()),
-    "ppo_cauchy": (ppo, ppo.PPOConfig(distribution="cauchy")),
-    "trpo_cauchy": (trpo, trpo.TRPOConfig(distribution="cauchy")),
-    "sac": (sac, sac.SACConfig()),  # off-policy; not one of the paper's methods
-}
-_MODULE_BY_CONFIG = {type(config): module for module, config in METHODS.values()}
+METHODS = registry.METHODS  # method name -> registry.Method (algorithm module, default config, ...)
 
 
 def make_config(method: str, **overrides):
     """The default config of `method` with `overrides` applied, validated."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
-    config = METHODS[method][1]
+    config = registry.get(method).config
     fields = {f.name for f in dataclasses.fields(config)}
     if "episode_length" in overrides:
         raise ValueError("episode_length is not a config field: the rollout length is the env's "
@@ -77,13 +65,11 @@ def make_trainer(env, config, episode_length=None) -> Trainer:
     jax.jit(..., static_argnums=1)). The rng is carried in the train state, so N updates in one
     call and the same N split over several calls give bit-identical results.
     """
-    if type(config) not in _MODULE_BY_CONFIG:
-        names = [c.__name__ for c in _MODULE_BY_CONFIG]
-        raise ValueError(f"config must be one of {names}, got {type(config).__name__}")
+    module = registry.module_for(config)
     episode_length = resolve_episode_length(env, episode_length)
     config.validate(episode_length)
     check_action_bound(env, config.action_bound)
-    algorithm = _MODULE_BY_CONFIG[type(config)].make_algorithm(env, config, episode_length)
+    algorithm = module.make_algorithm(env, config, episode_length)
 
     def run(train_state: TrainState, num_updates: int):
         return jax.lax.scan(lambda state, _: algorithm.update(state), train_state, None, length=num_updates)

@@ -19,23 +19,32 @@ from htron_jax.rollout import collect_episodes, collect_episodes_together, episo
 
 @struct.dataclass
 class TrainState:
-    """Everything that changes during training; a pytree, so it can be vmapped and checkpointed.
+    """What every method's training state holds; a pytree, so it can be vmapped and checkpointed.
+    Each method's state type adds its own fields (FixedScaleTrainState, sac.SACTrainState) and
+    nothing it does not use.
 
     `rng` lives here (not in the config) so training split into chunks continues the same
     random stream and gives bit-identical results to one long run.
     """
 
-    params: dict  # {'policy': ...} plus {'value': ...} for PPO/TRPO
+    params: dict  # {'policy': ...} plus {'value': ...} for PPO/TRPO, {'q', 'log_alpha'} for SAC
     opt_state: Any  # optax state (policy optimiser; value optimiser for TRPO; joint for PPO)
-    sigma: jax.Array  # fixed policy scale: a traced float so vmap over sigma needs no recompile
     rng: jax.Array
     update_step: jax.Array  # number of policy updates done so far (int32)
 
 
-def fresh_train_state(params, optimizer, sigma, rng, optimized=None) -> TrainState:
+@struct.dataclass
+class FixedScaleTrainState(TrainState):
+    """The paper's methods: a policy of fixed scale sigma (Eq. (6)), a traced float so that one
+    compiled program vmaps over sigma."""
+
+    sigma: jax.Array
+
+
+def fresh_train_state(params, optimizer, sigma, rng, optimized=None) -> FixedScaleTrainState:
     """The state before the first update: the optimiser initialised on `params` (or on
     `params[optimized]` when it updates only that part, e.g. TRPO's 'value'), step 0."""
-    return TrainState(
+    return FixedScaleTrainState(
         params=params,
         opt_state=optimizer.init(params if optimized is None else params[optimized]),
         sigma=jnp.asarray(sigma, jnp.float32),
@@ -44,28 +53,41 @@ def fresh_train_state(params, optimizer, sigma, rng, optimized=None) -> TrainSta
     )
 
 
-class Algorithm(NamedTuple):
-    """What each algorithm module builds from (env, config, episode_length); train.py makes it a Trainer."""
+# act(obs [n, obs_size], rng) -> action [n, action_size] (raw: the rollout projects it)
+PolicyFn = Callable[[jax.Array, jax.Array], jax.Array]
 
-    init: Callable  # (rng, sigma) -> TrainState
+
+class Algorithm(NamedTuple):
+    """What each algorithm module builds from (env, config, episode_length); train.py makes it a Trainer.
+
+    The policy contract, Brax's make_inference_fn habit: `policy_params(train_state)` is what acting
+    needs (no optimiser, critic or buffer), `make_policy(policy_params, deterministic)` the policy
+    it defines, and `numpy_layers(policy_params)` its deterministic action as numpy layers (export.py).
+    Consumers (Table 1, Fig. 4, evaluation, export) use these and never look inside a params tree."""
+
+    init: Callable  # (rng, sigma) -> the method's TrainState (sigma: the fixed scale, if it has one)
     update: Callable  # TrainState -> (TrainState, metrics dict of [episodes_per_update] arrays)
-    policy_network: Any  # flax module: obs -> action mean (for evaluation and export)
+    policy_network: Any  # flax module of the policy
     act: Callable  # TrainState -> rollout.ActFn of the current policy
     rollout_rng: Callable  # TrainState -> the rng `update` gives collect_episodes
     learn: Callable  # (TrainState, transitions, final_env_state) -> (TrainState, metrics)
     episodes_per_update: int  # what `update` collects: episodes_per_update episodes ...
     action_bound: Any  # ... with actions projected onto ||a||_inf <= action_bound
+    policy_params: Callable  # TrainState -> the policy's parameters
+    make_policy: Callable  # (policy_params, deterministic: bool) -> PolicyFn
+    numpy_layers: Callable  # policy_params -> export.NumpyLayers of the deterministic action
 
 
 def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_update: int, episode_length: int,
-                       action_bound, learn_uses_rng: bool) -> Algorithm:
+                       action_bound, learn_uses_rng: bool, policy_params, make_policy, numpy_layers) -> Algorithm:
     """An Algorithm whose update is rollout-then-learn.
 
-    learn_step(train_state, transitions, final_env_state, rng or None) -> (params, opt_state,
-    diagnostics[, other]); a diagnostic is a per-update scalar or a per-episode [episodes_per_update]
-    array, and is broadcast to [episodes_per_update] so every metric has one shape. `other`, when
-    returned, is a dict of further train-state fields the step replaces (SAC: its replay buffer).
-    The update's rng splits into (next rng, rollout rng[, learn rng]).
+    learn_step(train_state, transitions, final_env_state, rng or None) -> (train_state after
+    learning, diagnostics): the method's whole new state (its params, optimiser state and any
+    fields of its own); this function then advances the rng and the update count. A diagnostic
+    is a per-update scalar or a per-episode [episodes_per_update] array, and is broadcast to
+    [episodes_per_update] so every metric has one shape. The update's rng splits into (next rng,
+    rollout rng[, learn rng]): `learn_uses_rng` is part of each method's random stream.
     """
 
     def keys(state):
@@ -76,13 +98,10 @@ def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_
 
     def learn(state, transitions, final_env_state):
         k = keys(state)
-        params, opt_state, diagnostics, *other = learn_step(state, transitions, final_env_state,
-                                                            k[2] if learn_uses_rng else None)
+        learned, diagnostics = learn_step(state, transitions, final_env_state, k[2] if learn_uses_rng else None)
         metrics = episode_metrics(transitions)
         metrics.update({name: jnp.broadcast_to(v, (episodes_per_update,)) for name, v in diagnostics.items()})
-        new_state = state.replace(params=params, opt_state=opt_state, rng=k[0], update_step=state.update_step + 1,
-                                  **(other[0] if other else {}))
-        return new_state, metrics
+        return learned.replace(rng=k[0], update_step=state.update_step + 1), metrics
 
     def update(state):
         transitions, final_env_state = collect_episodes(
@@ -91,7 +110,8 @@ def assemble_algorithm(env, init, policy_network, act, learn_step, episodes_per_
         return learn(state, transitions, final_env_state)
 
     return Algorithm(init=init, update=update, policy_network=policy_network, act=act, rollout_rng=rollout_rng,
-                     learn=learn, episodes_per_update=episodes_per_update, action_bound=action_bound)
+                     learn=learn, episodes_per_update=episodes_per_update, action_bound=action_bound,
+                     policy_params=policy_params, make_policy=make_policy, numpy_layers=numpy_layers)
 
 
 def lockstep_update(env, algorithms, episode_length: int) -> Callable:

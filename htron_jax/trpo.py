@@ -22,7 +22,7 @@ from jax.flatten_util import ravel_pytree
 from htron_jax.actor_critic import ActorCriticConfig, Batch, PolicyUpdate, make_actor_critic, value_loss, value_of
 from htron_jax.advantages import masked_mean, masked_normalize
 from htron_jax.config import check_interval, check_non_negative, check_positive, check_positive_int
-from htron_jax.train_state import Algorithm, TrainState
+from htron_jax.train_state import Algorithm, FixedScaleTrainState
 
 
 class TRPOConfig(ActorCriticConfig):
@@ -142,7 +142,7 @@ def trpo_update(config: TRPOConfig, nets) -> PolicyUpdate:
     """A trust-region policy step on the whole batch, then `value_steps` full-batch Adam steps on V."""
     value_optimizer = optax.adam(config.learning_rate, eps=config.adam_eps)
 
-    def step(state: TrainState, batch: Batch, rng):
+    def step(state: FixedScaleTrainState, batch: Batch, rng):
         del rng  # deterministic given the batch
         policy_batch = batch.replace(advantage=masked_normalize(batch.advantage, batch.mask))
         policy_params, diagnostics = trpo_step(

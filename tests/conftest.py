@@ -4,6 +4,8 @@ from __future__ import annotations
 
 
 
+import experiments  # noqa: F401  (first: the portable compile is set before JAX starts, in any subset of files)
+
 import jax
 import jax.numpy as jnp
 import pytest

@@ -239,14 +239,16 @@ def test_episode_length_comes_from_the_env_or_one_explicit_argument():
 def test_numpy_export_matches_the_jax_policy(tmp_path):
     config = tiny_config("htron", action_bound=0.7, hidden_sizes=(16, 8))
     trainer = make_trainer(PointGoalEnv(), config, episode_length=TINY_LENGTH)
-    policy_params = trainer.init(jax.random.PRNGKey(0), 0.25).params["policy"]
-    policy_params = jax.tree_util.tree_map(lambda x: x, policy_params)  # a copy to edit
+    state = trainer.init(jax.random.PRNGKey(0), 0.25)
+    params = jax.tree_util.tree_map(lambda x: x, state.params)  # a copy to edit
     # a larger output layer pushes the mean out of the box for some states: the projection is exercised
-    policy_params["params"]["out"] = jax.tree_util.tree_map(lambda x: 300.0 * x, policy_params["params"]["out"])
+    params["policy"]["params"]["out"] = jax.tree_util.tree_map(lambda x: 300.0 * x, params["policy"]["params"]["out"])
+    policy_params = trainer.algorithm.policy_params(state.replace(params=params))
     obs = np.random.default_rng(0).normal(scale=3.0, size=(200, 2)).astype(np.float32)
-    expected = np.asarray(project_inf_norm(trainer.policy_network.apply(policy_params, jnp.asarray(obs)), 0.7))
+    act = trainer.algorithm.make_policy(policy_params, deterministic=True)
+    expected = np.asarray(project_inf_norm(act(jnp.asarray(obs), None), 0.7))
     assert 0.1 < np.mean(np.abs(expected) == np.float32(0.7)) < 0.9
-    exported = export_policy(policy_params, action_bound=config.action_bound)
+    exported = export_policy(trainer.algorithm, policy_params)
     np.testing.assert_allclose(exported.act(obs), expected, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(exported.act(obs[0]), expected[0], rtol=1e-5, atol=1e-5)  # unbatched
     exported.save(tmp_path / "policy.npz")

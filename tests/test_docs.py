@@ -1,7 +1,7 @@
 """README.md and docs/: the generated tables match the results files, and every reference resolves.
 
-Fast and without JAX, except one subprocess that runs `--help` of every `python -m` module
-the docs name (they import JAX once, together).
+Fast: JAX is imported only for the method registry's labels (experiments/docs/blocks.py), and
+in one subprocess that runs `--help` of every `python -m` module the docs name (together).
 """
 
 import glob
@@ -50,7 +50,7 @@ def anchors(rel):
 def test_generated_tables_are_up_to_date():
     stale = []
     for rel in DOCS:
-        stale += [f"{rel}: {name}" for name in render.regenerate(read(rel), blocks.BLOCKS, blocks.LABELS, rel)[1]]
+        stale += [f"{rel}: {name}" for name in render.regenerate(read(rel), blocks.BLOCKS, blocks.labels(), rel)[1]]
     assert not stale, f"run `make docs`; out of date: {stale}"
 
 
@@ -60,10 +60,10 @@ def test_check_names_an_edited_block():
     assert match, "README.md has no generated block"
     body = match.group("body")
     edited = text.replace(body, body.replace("|", "| 1", 3), 1)
-    assert render.regenerate(edited, blocks.BLOCKS, blocks.LABELS)[1] == [match.group("name")]
+    assert render.regenerate(edited, blocks.BLOCKS, blocks.labels())[1] == [match.group("name")]
     with pytest.raises(KeyError, match="no-such-block"):
         render.regenerate("<!-- BEGIN GENERATED: no-such-block -->\n<!-- END GENERATED: no-such-block -->",
-                          blocks.BLOCKS, blocks.LABELS)
+                          blocks.BLOCKS, blocks.labels())
 
 
 def test_check_command_exits_zero():
@@ -79,13 +79,13 @@ def test_every_block_is_used():
 def test_missing_field_is_an_error_naming_it():
     table = render.Table("results/fig2/summary.csv", columns=(("x", "{no_such_column}"),))
     with pytest.raises(KeyError, match="no_such_column"):
-        render.render_table("t", table, blocks.LABELS)
+        render.render_table("t", table, blocks.labels())
 
 
 def test_lookup_and_formats():
     row = {"a": {"0.001": 0.125, "b.c": [1.5, None]}, "m": "ppo_cauchy", "x": "nan"}
     assert render.lookup(row, "a.0.001") == 0.125 and render.lookup(row, "a.b.c.0") == 1.5
-    fmt = render._Formatter(blocks.LABELS)
+    fmt = render._Formatter(blocks.labels())
     assert fmt.format("{a.0.001:.1P} % {m!l} {x:.2f}", **row) == "12.5 % PPO (Cauchy) –"
     with pytest.raises(KeyError, match="a.nope"):
         render.lookup(row, "a.nope")

@@ -135,9 +135,11 @@ def test_tree_count_is_capped_by_what_the_map_holds():
 
     cap = max_trees(100.0)
     assert cap == int(100.0 / (2 * TREE_RADIUS_M[1])) ** 2 == 125**2 and max_trees(50.0) == 62**2
-    env = envs.make("htron_obstacles", backend="c", n_beams=8, n_trees=cap)
+    envs.NavConfig(scenario="obstacles", n_trees=cap).validate()
+    small = max_trees(50.0)  # a 50 m map's cap builds and lays out (traced) in seconds, 100 m's in half a minute
+    env = envs.make("htron_obstacles", backend="c", n_beams=8, n_trees=small, terrain_size_m=50.0)
     obstacles = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).info["obstacles"]
-    assert obstacles["tree_xy"].shape == (cap, 2) and obstacles["tree_r"].shape == (cap,)
+    assert obstacles["tree_xy"].shape == (small, 2) and obstacles["tree_r"].shape == (small,)
     with pytest.raises(ValueError, match=f"n_trees={cap + 1} is more than the {cap} trees a 100 m map holds"):
         envs.NavConfig(scenario="obstacles", n_trees=cap + 1).validate()
     with pytest.raises(ValueError, match="n_trees=3845 is more than the 3844 trees a 50 m map"):

@@ -9,7 +9,8 @@ import subprocess
 
 from experiments.common.provenance import REPO_ROOT
 
-EXEMPT = {"CHANGELOG.md", "tests/test_no_history.py"}  # this file plants the words it looks for
+# this file plants the words it looks for; the results index is the manifests' provenance, generated
+EXEMPT = {"CHANGELOG.md", "tests/test_no_history.py", "docs/results-index.md"}
 DATA_SUFFIXES = (".json", ".jsonl", ".csv")  # manifests' git_commit fields are provenance
 ISSUE = re.compile(r"\bissues? #?[0-9]+", re.IGNORECASE)
 HEX = re.compile(r"(?<![0-9A-Za-z_])[0-9a-f]{7,40}(?![0-9A-Za-z_])")

@@ -20,7 +20,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # The sweep every test here runs: in this process (the reference) and in subprocesses (killed,
 # resumed, sharded), from this one definition.
-SPEC = dict(method="htron", scenario="goal", seeds=(0, 1), sigmas=(0.25,), num_updates=30, chunk_updates=1,
+SPEC = dict(method="htron", scenario="goal", seeds=(0, 1), sigmas=(0.25,), num_updates=120, chunk_updates=1,
             env_overrides=(("backend", "c"), ("episode_length", 20)))
 SWEEP_SCRIPT = textwrap.dedent(
     """
@@ -63,7 +63,7 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     while time.time() < deadline and proc.poll() is None:
         files = list(ckpt.glob("*.msgpack")) if ckpt.exists() else []
         if files:
-            time.sleep(0.3)  # let it get a few chunks further, then kill it mid-run
+            time.sleep(0.05)  # let it get a few chunks further (of 120), then kill it mid-run
             break
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)

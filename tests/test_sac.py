@@ -206,13 +206,27 @@ def test_defaults_are_brax_sac_as_a_user_calls_it():
 def test_numpy_export_of_sac_is_its_deterministic_projected_action(tmp_path):
     config = make_config("sac", **dict(TINY, action_bound=0.6))
     trainer = make_trainer(PointGoalEnv(), config, episode_length=TINY_LENGTH)
-    policy_params = trainer.init(jax.random.PRNGKey(1), 0.25).params["policy"]
+    policy_params = trainer.algorithm.policy_params(trainer.init(jax.random.PRNGKey(1), 0.25))
     obs = np.random.default_rng(1).normal(scale=3.0, size=(200, 2)).astype(np.float32)
-    expected = np.asarray(project_inf_norm(trainer.policy_network.apply(policy_params, jnp.asarray(obs)), 0.6))
+    act = trainer.algorithm.make_policy(policy_params, deterministic=True)
+    expected = np.asarray(project_inf_norm(act(jnp.asarray(obs), None), 0.6))
     assert 0.1 < np.mean(np.abs(expected) == np.float32(0.6)) < 0.9  # the projection is exercised
-    exported = export_policy(policy_params, action_bound=config.action_bound, activation=config.activation)
+    exported = export_policy(trainer.algorithm, policy_params)
+    assert exported.activation == config.activation and exported.squash
     np.testing.assert_allclose(exported.act(obs), expected, rtol=1e-5, atol=1e-5)
     exported.save(tmp_path / "sac.npz")
     np.testing.assert_array_equal(NumpyPolicy.load(tmp_path / "sac.npz").act(obs), exported.act(obs))
     with pytest.raises(ValueError, match="'gelu'"):
-        export_policy(policy_params, activation="gelu")
+        NumpyPolicy(exported.layers, 0.6, activation="gelu")
+
+
+def test_sac_state_carries_no_fixed_scale_and_its_stochastic_policy_is_its_training_sampler():
+    config = make_config("sac", **TINY)
+    trainer = make_trainer(PointGoalEnv(), config, episode_length=TINY_LENGTH)
+    state = trainer.init(jax.random.PRNGKey(2), 0.25)
+    assert not hasattr(state, "sigma")
+    policy_params = trainer.algorithm.policy_params(state)
+    obs, rng = jnp.ones((5, 2)), jax.random.PRNGKey(3)
+    sampled = trainer.algorithm.make_policy(policy_params, deterministic=False)(obs, rng)
+    from htron_jax.sac import sample_action
+    np.testing.assert_array_equal(sampled, sample_action(trainer.policy_network, state.params["policy"], obs, rng)[0])

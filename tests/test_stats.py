@@ -253,7 +253,7 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
 
 
 def _fake_sweep(env, method, seeds, sigma=0.25):
-    """A sweep result as table1 reads one: spec and untrained params [seeds, sigmas, ...]
+    """A sweep result as table1 reads one: spec, untrained params and policy params [seeds, sigmas, ...]
     (SAC's min_replay down to what one update of the short episodes holds)."""
     from types import SimpleNamespace
 
@@ -264,8 +264,10 @@ def _fake_sweep(env, method, seeds, sigma=0.25):
     overrides = (("min_replay", 12),) if method == "sac" else ()
     spec = SimpleNamespace(method=method, num_updates=1, algo_overrides=overrides, seeds=tuple(seeds), sigmas=(sigma,))
     trainer = trainer_for(spec, env)
-    params = [trainer.init(jax.random.PRNGKey(100 * len(method) + s), sigma).params for s in seeds]
-    return SimpleNamespace(spec=spec, params=jax.tree.map(lambda *x: np.stack(x)[:, None], *params)), trainer
+    states = [trainer.init(jax.random.PRNGKey(100 * len(method) + s), sigma) for s in seeds]
+    stacked = lambda trees: jax.tree.map(lambda *x: np.stack(x)[:, None], *trees)  # noqa: E731
+    return SimpleNamespace(spec=spec, params=stacked([s.params for s in states]),
+                           policy=stacked([trainer.algorithm.policy_params(s) for s in states])), trainer
 
 
 def test_table1_rows_share_an_evaluation_program_only_where_it_is_the_same_computation():
@@ -277,12 +279,14 @@ def test_table1_rows_share_an_evaluation_program_only_where_it_is_the_same_compu
     env = envs.make("htron_goal", backend="c", episode_length=12)
     sweeps = {m: _fake_sweep(env, m, (0, 1)) for m in ("ppo", "reinforce", "htron", "sac")}
     shared = LearnedEvaluator(env, 2)
-    mean_programs = {m: shared.program(t, False, 0.25) for m, (_, t) in sweeps.items()}
-    sampled = {m: shared.program(t, True, 0.25) for m, (_, t) in sweeps.items()}
+    mean_programs = {m: shared.program(t, False) for m, (_, t) in sweeps.items()}
+    sampled = {m: shared.program(t, True) for m, (_, t) in sweeps.items()}
     assert mean_programs["ppo"] is mean_programs["reinforce"] is mean_programs["htron"] is not mean_programs["sac"]
     assert sampled["ppo"] is sampled["reinforce"] and len({id(p) for p in sampled.values()}) == 3  # Gaussian, Cauchy, SAC
-    assert shared.program(sweeps["ppo"][1], True, 0.5) is not sampled["ppo"]  # sigma is part of the program
+    wider = shared(_fake_sweep(env, "ppo", (0, 1), sigma=0.5)[0], sample=True)  # sigma is an input of the program
+    assert len(shared.programs) == 5
     first = shared(sweeps["ppo"][0], sample=True)
+    assert not np.array_equal(wider["goal_progress"], first["goal_progress"])
     through_shared = shared(sweeps["reinforce"][0], sample=True)
     alone = LearnedEvaluator(env, 2)(sweeps["reinforce"][0], sample=True)
     assert through_shared.keys() == alone.keys()

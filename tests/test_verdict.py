@@ -74,8 +74,8 @@ def test_the_cells_follow_amendment_8_on_the_committed_selection():
     assert list(cells) == ["fig2/goal", "fig2/obstacles", "fig2/terrain", *(f"reading/{r}" for r in others), "budget"]
     for cell in cells.values():
         assert {s.seeds for s in cell.specs} == {tuple(range(20))} and {s.sigmas for s in cell.specs} == {(0.25,)}
-    assert [s.method for s in cells["budget"].specs] == list(c.BUDGET_METHODS)
-    assert "sac" in c.BUDGET_METHODS and all(s.specs[-1].method == "sac" for s in cells.values())  # amendment 13
+    assert [s.method for s in cells["budget"].specs] == list(c.budget_methods())
+    assert c.budget_methods() == ("htron", "reinforce", "ppo", "ppo_cauchy", "sac") and all(s.specs[-1].method == "sac" for s in cells.values())  # amendment 13
     assert {s.num_updates for s in cells["budget"].specs} == {1200}
     assert cells["budget"].reads == (("1x", 120), ("3x", 360), ("10x", 1200))
     assert {s.num_updates for s in cells["fig2/obstacles"].specs} == {120}

@@ -4,22 +4,28 @@ entry point that takes `--preset` (make reproduce-*, the sweep CLI) means the sa
 calibrated: the chosen learning reading ("forward + random layouts", results/study/selection.md)
 has no algorithm fields, so the half is each method's learning rate from the study's tuning
 (lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105; results/study/tuning.md, and for
-SAC results/study/tuning_added.md).
+SAC results/study/tuning_added.md). The values are each method's `tuned` (htron_jax/registry.py).
 tests/test_presets.py checks both halves against results/study/.
 """
 
 from __future__ import annotations
 
 import envs
+from htron_jax import registry
 
-_TUNED_LR = {"htron": 0.0003333, "reinforce": 0.0003333, "ppo": 0.0009, "trpo": 0.001, "ppo_cauchy": 0.0003,
-             "trpo_cauchy": 0.0003333,
-             "sac": 0.0003}  # the same rule on the same seeds (amendment 13; results/study/tuning_added.md)
-ALGO_PRESETS = {
-    "literal": {},
-    "calibrated": {m: {"learning_rate": lr} for m, lr in _TUNED_LR.items()},
-}
-PRESETS = tuple(p for p in envs.PRESETS if p in ALGO_PRESETS)  # both halves defined
+
+def algo_presets() -> dict:
+    """{preset: {method: config fields}} of every method the preset tunes, in registry order."""
+    out = {}
+    for method in registry.methods():
+        for preset, fields in method.tuned.items():
+            out.setdefault(preset, {})
+            if fields:
+                out[preset][method.name] = dict(fields)
+    return out
+
+
+PRESETS = tuple(p for p in envs.PRESETS if p in algo_presets())  # both halves defined
 DEFAULT_PRESET = "calibrated"  # the reading results/study/ selected; --preset literal reads the paper literally
 
 
@@ -31,4 +37,4 @@ def check_preset(preset):
 
 def algo_overrides(preset: str, method: str) -> dict:
     """The config fields `preset` sets for `method` (none for a method it does not tune)."""
-    return dict(ALGO_PRESETS[check_preset(preset)].get(method, {}))
+    return dict(registry.get(method).tuned.get(check_preset(preset), {}))

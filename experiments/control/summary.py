@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments.common.stats import wilson_ci95
+from htron_jax import registry
 
 
 def seed_rows(method, metrics, sigmas, deltas, seeds, paper_budget, last):
@@ -64,7 +65,7 @@ def plot(cells, title, path):
     from experiments.common.provenance import atomic_savefig
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
-    styles = {"htron": ("tab:red", "-"), "reinforce": ("tab:blue", "--")}
+    styles = {m: (registry.get(m).color, line) for m, line in zip(("htron", "reinforce"), ("-", "--"))}
     sigmas = sorted({c["sigma"] for c in cells})
     for ax, key, label in zip(axes, ("ever_global", "last_global_rate"),
                               ("seeds that ever reach the global goal", "global-goal rate, last 20 episodes")):

@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from experiments.docs import results_index
-from experiments.docs.blocks import BLOCKS, LABELS
+from experiments.docs.blocks import BLOCKS, labels
 from experiments.docs.render import run
 
 
@@ -16,7 +16,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m experiments.docs", description=__doc__)
     parser.add_argument("--check", action="store_true", help="compare only; exit 1 if a block is out of date")
     args = parser.parse_args(argv)
-    status = run(BLOCKS, LABELS, check=args.check)
+    status = run(BLOCKS, labels(), check=args.check)
     for path in results_index.write(check=args.check):
         print(("out of date: " if args.check else "rewrote: ") + path)
         status = 1 if args.check else status

@@ -6,12 +6,21 @@ naming the block and the field.
 """
 
 from experiments.docs.render import Table
+from htron_jax import registry
 
-LABELS = {  # display names of the method and planner keys used in the results files
-    "htron": "HTRON", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
-    "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "sac": "SAC", "dwa": "DWA", "ego_graph": "Ego-graph",
+OTHER_LABELS = {  # display names of the planner and run keys used in the results files
+    "dwa": "DWA", "ego_graph": "Ego-graph",
     "calibrated/fig2": "make reproduce-fig2", "quick/calibrated/fig2": "QUICK=1 make reproduce-fig2",  # runs of reproduce.json
 }
+
+
+def labels() -> dict:
+    """Display names of the keys in the results files (`!l`): a method's is its registry
+    `short_label` (a table needs no "(ours)"), then OTHER_LABELS."""
+    return {**{m.name: m.short_label for m in registry.methods()}, **OTHER_LABELS}
+
+
+PAPER_METHODS = registry.methods(in_paper=True)
 SCENES = (("goal", "goal reaching"), ("obstacles", "obstacle avoidance"), ("terrain", "uneven terrain"))
 FINAL = "{final_return_mean:.1f} ± {final_return_ci95:.1f} ({final_success_rate:.1P} %)"
 FINAL_NOTE = "Last-20-episode return, mean ± 95 % t half-width over 6 seeds; in brackets, the share of those episodes at the goal."
@@ -210,7 +219,7 @@ BLOCKS = {
                                    "{success_pct:.1f} ({paper_success_pct})"),
                             note="102 episodes per row. R1: the planner's row matches the paper's Table 1 row within the protocol's tolerance."),
     "study-learning": Table("results/study/learning.csv", columns=(("reading", "{reading}"),),
-                            pivot=("method", tuple((m, LABELS[m]) for m in ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")),
+                            pivot=("method", tuple((m.name, m.short_label) for m in PAPER_METHODS),
                                    "{frac_halfway:.1P} / {frac_goal:.1P}"),
                             note="Goal scenario, 120 episodes, sigma 0.25, study seeds 100-105: % of training episodes reaching the halfway bump / the goal."),
     "study-learnability": Table("results/study/learnability.json", rows="", columns=(
@@ -315,8 +324,6 @@ BLOCKS = {
         ("C goal env / raw C rollout", "{c_env_goal_over_c_rollout:.2f}"))),
     "speed-train": Table("results/bench/train.json", rows="results", columns=(
         ("batch", "{batch}"), ("raw env steps/s", "{raw_env.steps_per_s:.0f}"),
-        ("HTRON", "{htron.ratio_to_raw:.2f}"), ("Reinforce", "{reinforce.ratio_to_raw:.2f}"), ("PPO", "{ppo.ratio_to_raw:.2f}"),
-        ("TRPO", "{trpo.ratio_to_raw:.2f}"), ("PPO (Cauchy)", "{ppo_cauchy.ratio_to_raw:.2f}"),
-        ("TRPO (Cauchy)", "{trpo_cauchy.ratio_to_raw:.2f}")),
+        *((m.short_label, "{%s.ratio_to_raw:.2f}" % m.name) for m in PAPER_METHODS)),
         note="Training env steps/s over raw env stepping at the same batch (goal scene, C backend)."),
 }

@@ -29,7 +29,7 @@ MISSING = "–"  # a cell whose value is empty or NaN (e.g. steps to goal where 
 @dataclasses.dataclass(frozen=True)
 class Table:
     """One generated table. Templates are `str.format` strings over a row's fields (dotted
-    paths reach into JSON objects); `!l` gives a field's display label (`LABELS`); a format
+    paths reach into JSON objects); `!l` gives a field's display label (`blocks.labels()`); a format
     ending in `P` prints a fraction as a percentage (`{rate:.1P}` -> 12.5)."""
 
     source: Union[str, Tuple[Tuple[str, str], ...]]  # a CSV/JSON file, or (key, JSON file) pairs: one row each

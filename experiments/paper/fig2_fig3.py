@@ -12,11 +12,11 @@ import time
 import numpy as np
 
 from experiments.common.budget import gradient_steps
-from experiments.paper.settings import (COLORS, LABELS, LEARNS_ITS_SCALE, SCENARIO_TITLES, SCENARIOS, env_config,
-                                        out_dir, settings, sigma_for)
+from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for
 from experiments.common.stats import mean_ci95, smooth
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
+from htron_jax import registry
 from htron_jax.train import make_config
 
 CURVE_KEYS = ("return", "length", "success", "reached_goal", "steps_to_goal", "elevation_cost", "collisions", "flips")
@@ -68,10 +68,11 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
             ret = per_episode(r, "return")  # [seeds, episodes]
             mean, half = mean_ci95(smooth(ret, window))
             ep = np.arange(1, ret.shape[1] + 1)
-            label = f"{LABELS[method]} (σ={'learned' if method in LEARNS_ITS_SCALE else f'{r.spec.sigmas[0]:g}'})"
-            lw = 2.4 if method == "htron" else 1.4
-            ax.plot(ep, mean, color=COLORS[method], lw=lw, label=label)
-            ax.fill_between(ep, mean - half, mean + half, color=COLORS[method], alpha=0.15, lw=0)
+            entry = registry.get(method)
+            label = f"{entry.label} (σ={'learned' if entry.learns_its_scale else f'{r.spec.sigmas[0]:g}'})"
+            lw = 2.4 if method == "htron" else 1.4  # the paper's method, drawn bolder
+            ax.plot(ep, mean, color=entry.color, lw=lw, label=label)
+            ax.fill_between(ep, mean - half, mean + half, color=entry.color, alpha=0.15, lw=0)
         ax.set_title(SCENARIO_TITLES[scenario])
         if scenario in lengths:
             ax.set_xlabel(f"training episode ({lengths[scenario]} steps each)")
@@ -96,7 +97,7 @@ def summary_rows(results, last=20):
         tail = ret[:, -last:].mean(1)
         m, h = mean_ci95(tail[:, None])
         rows.append(dict(scenario=scenario, method=method,
-                         sigma="learned" if method in LEARNS_ITS_SCALE else r.spec.sigmas[0],
+                         sigma="learned" if registry.get(method).learns_its_scale else r.spec.sigmas[0],
                          final_return_mean=float(m[0]), final_return_ci95=float(h[0]),
                          final_success_rate=float(succ[:, -last:].mean()),
                          env_steps_per_run=int(round(per_episode(r, "length").sum(1).mean())),  # mean over seeds

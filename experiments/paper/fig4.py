@@ -30,11 +30,11 @@ def episode_xy(env, act, rng, steps, action_bound=1.0):
     return np.asarray(xy)[np.asarray(valid)[:, 0] > 0, 0]
 
 
-def mean_action_fn(trainer, policy):
-    """The deterministic policy mean as an ActFn (the rollout projects it)."""
-    from htron_jax.rollout import from_action_fn
+def mean_action_fn(trainer, policy_params):
+    """The trained policy's deterministic action as an ActFn (the rollout projects it)."""
+    from htron_jax.rollout import from_policy
 
-    return from_action_fn(lambda obs: trainer.policy_network.apply(policy, obs))
+    return from_policy(trainer.algorithm.make_policy(policy_params, deterministic=True))
 
 
 def draw_scenario(ax, fig, env, rng, paths):
@@ -80,7 +80,7 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
         for method in METHODS:
             r = results[(method, scenario)]
             trainer = trainer_for(r.spec, env)
-            policy = jax.tree.map(lambda x: x[0, 0], r.params["policy"])
+            policy = jax.tree.map(lambda x: x[0, 0], r.policy)
             paths[method] = episode_xy(env, mean_action_fn(trainer, policy), rng, trainer.episode_length,
                                        trainer.config.action_bound)
         try:

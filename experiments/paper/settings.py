@@ -1,8 +1,11 @@
 """The paper's experimental setup, declared once: methods, scenarios, their labels and colours,
 seeds and updates (full and --quick), the sigma of each figure, and where results go.
 
-Methods come from `htron_jax.train.METHODS` and scenarios from `envs.SCENARIOS`; this module
-only adds what the figures need on top (names on the plots, colours, run sizes).
+Methods and their facts (label, colour, in the paper or not, ...) come from
+`htron_jax.registry` and scenarios from `envs.SCENARIOS`; this module only adds what the
+figures need on top (the planners' names and colours, run sizes). The method tables below
+(METHODS, COMPARED, LABELS, ...) are read from the registry at each access (`__getattr__`),
+so a method registered later is in them.
 """
 
 from __future__ import annotations
@@ -11,30 +14,19 @@ import os
 
 import envs
 from experiments.common.backend import DEFAULT_BACKEND, backend_folder, with_backend
-from experiments.common.presets import ALGO_PRESETS, DEFAULT_PRESET, PRESETS, check_preset  # noqa: F401
-from htron_jax.train import METHODS as _METHOD_CONFIGS
+from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides, algo_presets, check_preset  # noqa: F401
+from htron_jax import registry
 from htron_jax.train import make_config, make_trainer
 
-# Methods of htron_jax that are not the paper's: they join the figures, Table 1, the study and
-# the verdict only through a protocol amendment (results/study/protocol.md) and its runs.
-NOT_IN_THE_PAPER = ("sac",)
-METHODS = tuple(m for m in _METHOD_CONFIGS if m not in NOT_IN_THE_PAPER)  # the paper's six
-COMPARED = METHODS + NOT_IN_THE_PAPER  # Fig. 2, Table 1 and the verdict: the six and SAC (amendment 13)
-LEARNS_ITS_SCALE = ("sac",)  # its policy scale is learned: a sweep's sigma is accepted and ignored
 SCENARIOS = tuple(envs.SCENARIOS)
 PLANNERS = ("dwa", "ego_graph")
-GAUSSIAN = tuple(m for m in METHODS if make_config(m).distribution == "gaussian")  # Fig. 3's sigma 0.5
-LABELS = {"htron": "HTRON (ours)", "reinforce": "Reinforce", "ppo": "PPO", "trpo": "TRPO",
-          "ppo_cauchy": "PPO (Cauchy)", "trpo_cauchy": "TRPO (Cauchy)", "sac": "SAC", "dwa": "DWA", "ego_graph": "Ego-graph"}
-COLORS = {"htron": "tab:red", "reinforce": "tab:blue", "ppo": "tab:green", "trpo": "tab:purple",
-          "ppo_cauchy": "tab:olive", "trpo_cauchy": "tab:brown", "sac": "tab:cyan", "dwa": "tab:gray", "ego_graph": "black"}
+PLANNER_LABELS = {"dwa": "DWA", "ego_graph": "Ego-graph"}
+PLANNER_COLORS = {"dwa": "tab:gray", "ego_graph": "black"}
 SCENARIO_TITLES = {"goal": "(a) Goal reaching", "obstacles": "(b) Obstacle avoidance", "terrain": "(c) Uneven terrain"}
 
 # Paper, Fig. 2 caption: 300-step episodes, ~100-140 training episodes (30k-42k steps), 6 seeds.
 FULL = dict(seeds=(0, 1, 2, 3, 4, 5), num_updates=120, chunk_updates=10, eval_episodes_per_seed=17)
 QUICK = dict(seeds=(0, 1), num_updates=15, chunk_updates=5, eval_episodes_per_seed=10)
-# A smoke test's runs are a few episodes long: SAC starts learning after one episode, not 2,000 steps.
-QUICK_ALGO = {"sac": {"min_replay": 256}}
 ROOT = "results"
 
 # Presets: the env half per scenario (envs/presets.py) and the algorithm half per method
@@ -46,7 +38,30 @@ ROOT = "results"
 # "budget" is not in the paper: Fig. 2's goal-reaching runs with 10x the episodes (the budget
 # axis of protocol amendment 5), to see who learns the task when given the time.
 FIGURES = {"fig2": (SCENARIOS, 1), "fig3": (SCENARIOS, 1), "budget": (("goal",), 10)}
-FIGURE_METHODS = {"fig2": COMPARED, "fig3": METHODS, "budget": METHODS}  # Fig. 3's sigma axis is the paper's
+
+
+def _method_tables() -> dict:
+    """The registry's methods as the figures use them (see the module docstring)."""
+    paper = registry.names(in_paper=True)  # the paper's six
+    others = registry.names(in_paper=False)  # joined through a protocol amendment (SAC: amendment 13)
+    compared = paper + others  # Fig. 2, Table 1 and the verdict
+    return dict(
+        METHODS=paper, NOT_IN_THE_PAPER=others, COMPARED=compared,
+        LEARNS_ITS_SCALE=tuple(m.name for m in registry.methods() if m.learns_its_scale),
+        GAUSSIAN=tuple(m.name for m in registry.methods(in_paper=True) if m.config.distribution == "gaussian"),  # Fig. 3's sigma 0.5
+        LABELS={**{m.name: m.label for m in registry.methods()}, **PLANNER_LABELS},
+        COLORS={**{m.name: m.color for m in registry.methods()}, **PLANNER_COLORS},
+        QUICK_ALGO={m.name: dict(m.quick_overrides) for m in registry.methods() if m.quick_overrides},
+        FIGURE_METHODS={"fig2": compared, "fig3": paper, "budget": paper},  # Fig. 3's sigma axis is the paper's
+        ALGO_PRESETS=algo_presets(),
+    )
+
+
+def __getattr__(name):
+    tables = _method_tables()
+    if name not in tables:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return tables[name]
 
 
 def settings(quick: bool):
@@ -66,18 +81,24 @@ def checkpoint_dir():
 
 def sigma_for(method: str, figure: str) -> float:
     """Fig. 2: sigma 0.25 for every method; Fig. 3: sigma 0.5 for the Gaussian baselines."""
-    return 0.5 if (figure == "fig3" and method in GAUSSIAN) else 0.25
+    return 0.5 if (figure == "fig3" and method in _method_tables()["GAUSSIAN"]) else 0.25
+
+
+def run_algo(method, quick, preset="literal") -> tuple:
+    """A run's algo_overrides: the preset's fields for `method`, and on a --quick run its quick ones."""
+    fields = {**algo_overrides(preset, method), **(registry.get(method).quick_overrides if quick else {})}
+    return tuple(sorted(fields.items()))
 
 
 def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1, backend=DEFAULT_BACKEND):
     """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
     written out in the spec (so its key and manifest name every value), on `backend`; a --quick
-    run adds QUICK_ALGO."""
+    run adds the method's quick overrides (run_algo)."""
     from experiments.sweeps.runner import RunSpec
 
     s = settings(quick)
     env = tuple(sorted(envs.preset_overrides(check_preset(preset), scenario).items()))
-    algo = tuple(sorted({**ALGO_PRESETS[preset].get(method, {}), **(QUICK_ALGO.get(method, {}) if quick else {})}.items()))
+    algo = run_algo(method, quick, preset)
     return RunSpec(method=method, scenario=scenario, seeds=s["seeds"], sigmas=(sigma,),
                    num_updates=budget_factor * s["num_updates"], chunk_updates=budget_factor * s["chunk_updates"],
                    env_overrides=with_backend((("backend", "c"),) + env, backend), algo_overrides=algo)

@@ -27,6 +27,7 @@ from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, wilson_c
 from experiments.paper.settings import (COMPARED, LABELS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings,
                                         trainer_for)
 from experiments.paper.train_all import train_all
+from htron_jax.rollout import from_policy
 
 
 def eval_key(seed):
@@ -62,45 +63,23 @@ def per_seed_jitted(program, seeds, *per_seed_args):
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def sampling_act(trainer, policy_params, sigma):
-    """The ActFn that samples a trained policy as its training did: the fixed-sigma distribution
-    of the paper's methods, or SAC's tanh-squashed Gaussian with its learned scale."""
-    from htron_jax import sac
-    from htron_jax.distributions import get_distribution
-    from htron_jax.rollout import make_policy_fn
-
-    if isinstance(trainer.policy_network, sac.SquashedGaussianPolicy):
-        def act(rng, state):
-            action, log_prob = sac.sample_action(trainer.policy_network, policy_params, state.obs, rng)
-            return action, log_prob, jnp.zeros(log_prob.shape)
-
-        return act
-    return make_policy_fn(trainer.policy_network, get_distribution(trainer.config.distribution), policy_params, sigma)
-
-
 class LearnedEvaluator:
     """The evaluation programs of learned rows on one env, one per (policy network, distribution,
-    action mode, sigma, length, bound): the six paper methods share one network, so their
-    mean-action rows run one compiled program and their sampled rows two (Gaussian, Cauchy).
-    Same program, same inputs: the numbers of a row do not depend on which rows share it."""
+    action mode, length, bound): the six paper methods share one network, so their mean-action
+    rows run one compiled program and their sampled rows two (Gaussian, Cauchy). A row acts with
+    its algorithm's make_policy: sampled as in training, or deterministic. Same program, same
+    inputs: the numbers of a row do not depend on which rows share it."""
 
     def __init__(self, env, num_episodes_per_seed):
         self.env, self.num_episodes_per_seed, self.programs = env, num_episodes_per_seed, {}
 
-    def program(self, trainer, sample, sigma):
-        from htron_jax.rollout import from_action_fn
-
+    def program(self, trainer, sample):
         config = trainer.config
-        key = (trainer.policy_network, config.distribution if sample else None, sample, sigma if sample else None,
-               trainer.episode_length, float(config.action_bound))
+        key = (trainer.policy_network, config.distribution if sample else None, sample, trainer.episode_length,
+               float(config.action_bound))
         if key not in self.programs:
-            sigma = jnp.float32(sigma)
-
-            def one_seed(policy, rng):
-                if sample:
-                    act = sampling_act(trainer, policy, sigma)
-                else:
-                    act = from_action_fn(lambda obs: trainer.policy_network.apply(policy, obs))
+            def one_seed(policy_params, rng):
+                act = from_policy(trainer.algorithm.make_policy(policy_params, deterministic=not sample))
                 return evaluation_metrics(self.env, act, rng, self.num_episodes_per_seed, trainer.episode_length,
                                           config.action_bound)
 
@@ -108,11 +87,10 @@ class LearnedEvaluator:
         return self.programs[key]
 
     def __call__(self, result, sample: bool):
-        """Episode metrics [seeds, episodes] of one sweep's trained policies: actions sampled from
-        the policy (as in training) or its deterministic mean."""
+        """Episode metrics [seeds, episodes] of one sweep's trained policies (its first sigma)."""
         trainer = trainer_for(result.spec, self.env)
-        policy = jax.tree.map(lambda x: x[:, 0], result.params["policy"])
-        return per_seed_jitted(self.program(trainer, sample, float(result.spec.sigmas[0])), result.spec.seeds, policy)
+        policy = jax.tree.map(lambda x: x[:, 0], result.policy)
+        return per_seed_jitted(self.program(trainer, sample), result.spec.seeds, policy)
 
 
 def evaluate_planners(env, seeds, num_episodes_per_seed):

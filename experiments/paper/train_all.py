@@ -8,15 +8,14 @@ from __future__ import annotations
 
 
 from experiments.common.backend import DEFAULT_BACKEND
-from experiments.paper.settings import (FIGURE_METHODS, FIGURES, NOT_IN_THE_PAPER, checkpoint_dir, run_spec,
-                                        settings, sigma_for)
+from experiments.paper import settings as paper  # its method tables: read at each access
+from experiments.paper.settings import FIGURES, checkpoint_dir, run_spec, settings, sigma_for
+from htron_jax import registry
 
 # Relative cost of a scenario's program (measured on 2 cores): the lidar makes obstacles the
-# slowest. And of a method's runs, in units of one of the paper's methods: SAC's gradient steps
-# (75 per episode, batch 256, 2 x 256 networks) make it the longest. Longest first; neither the
-# order nor the split changes a result.
+# slowest. A method's runs cost its registry `cost` (in units of one of the paper's methods).
+# Longest first; neither the order nor the split changes a result.
 _SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
-_METHOD_COST = {"sac": 15.0}
 
 
 def default_jobs():
@@ -38,12 +37,12 @@ def split_by_method(groups: dict) -> dict:
     """{(scenario, sigmas, part): specs}: each group's paper methods cut into parts_of(scenario)
     contiguous pieces (the first pieces one longer when they do not divide evenly); a method that
     is not the paper's is a piece of its own (part = its name), so adding it moves no other run."""
-    out = {}
+    out, alone = {}, set(registry.names(in_paper=False))
     for (scenario, sigmas), group in groups.items():
         for spec in group:
-            if spec.method in NOT_IN_THE_PAPER:
+            if spec.method in alone:
                 out[(scenario, sigmas, spec.method)] = [spec]
-        specs = [spec for spec in group if spec.method not in NOT_IN_THE_PAPER]
+        specs = [spec for spec in group if spec.method not in alone]
         if not specs:
             continue
         n = min(parts_of(scenario), len(specs))
@@ -68,7 +67,7 @@ def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAU
 
 def program_cost(specs) -> float:
     """A program's relative training time (the longest-first order's key)."""
-    return sum(_SCENARIO_COST.get(s.scenario, 1.0) * _METHOD_COST.get(s.method, 1.0) for s in specs)
+    return sum(_SCENARIO_COST.get(s.scenario, 1.0) * registry.get(s.method).cost for s in specs)
 
 
 def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None, preset="literal",
@@ -83,7 +82,7 @@ def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None,
     from experiments.sweeps.cluster import run_programs
 
     scenarios = scenarios or FIGURES[figure][0]
-    methods = tuple(methods or FIGURE_METHODS[figure])
+    methods = tuple(methods or paper.FIGURE_METHODS[figure])
     n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset, backend)
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that

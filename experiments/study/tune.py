@@ -19,14 +19,14 @@ import time
 
 import numpy as np
 
+from htron_jax import registry
+
 LR_FACTORS = (1 / 3, 1.0, 3.0)
 LAST = 20  # training episodes at the end of each run that the rule reads
 
 
 def lr_grid(method):
-    from htron_jax.train import make_config
-
-    base = make_config(method).learning_rate
+    base = registry.get(method).config.learning_rate
     return [float(f"{f * base:.4g}") for f in LR_FACTORS]
 
 
@@ -94,8 +94,7 @@ def stage_tune(settings, reading, jobs=None, methods=None, stem="tuning"):
 
 def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
     """The protocol's tuning, in the reading `select` chose; nothing when it chose none. `added`:
-    the methods that are not the paper's (experiments.paper.settings.NOT_IN_THE_PAPER) instead."""
-    from experiments.paper.settings import NOT_IN_THE_PAPER
+    the methods that are not the paper's (htron_jax.registry) instead."""
     from experiments.study.protocol import readings, settings
 
     s = settings(quick, backend)
@@ -106,5 +105,5 @@ def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
         return None
     _, env_args, algo_args, _ = next(r for r in readings(quick) if r[0] == label)
     if added:
-        return stage_tune(s, (label, env_args, algo_args), jobs, NOT_IN_THE_PAPER, "tuning_added")
+        return stage_tune(s, (label, env_args, algo_args), jobs, registry.names(in_paper=False), "tuning_added")
     return stage_tune(s, (label, env_args, algo_args), jobs)

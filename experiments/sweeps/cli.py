@@ -52,6 +52,7 @@ from envs.presets import preset_overrides
 from experiments.common.backend import DEFAULT_BACKEND, add_backend_argument, backend_folder, check_backend
 from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides
 from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from htron_jax import registry
 from htron_jax.config import check_action_bound
 from htron_jax.train import make_config
 
@@ -231,17 +232,19 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
     import jax
     import jax.numpy as jnp
 
-    from htron_jax.train import make_evaluate
+    from htron_jax.rollout import from_policy
+    from htron_jax.train import evaluate_action_fn
 
     env, config, trainer = build(cell.spec)
     shape, runs = cell.spec.batch_shape, cell.spec.runs()
-    params = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[len(shape):]), result.params["policy"])
+    params = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[len(shape):]), result.policy)
     rngs = jnp.stack([jax.random.PRNGKey(10_000 + run[0]) for run in runs])
     names = [k for k, _ in cell.spec.float_grid]
     bounds = jnp.asarray([dict(zip(names, run[2:])).get("action_bound", config.action_bound) for run in runs])
 
-    def one(policy, rng, bound):
-        return make_evaluate(env, trainer.policy_network, bound, num_episodes, env.config.episode_length)(policy, rng)
+    def one(policy_params, rng, bound):
+        act = trainer.algorithm.make_policy(policy_params, deterministic=True)
+        return evaluate_action_fn(env, lambda obs: act(obs, None), rng, num_episodes, env.config.episode_length, bound)
 
     out = jax.jit(jax.vmap(one))(params, rngs, bounds)
     return {k: np.asarray(v).reshape(shape + (num_episodes,)) for k, v in out.items()}
@@ -253,7 +256,7 @@ def parser():
     p = argparse.ArgumentParser(prog="python -m experiments.sweeps", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--methods", nargs="*", default=["htron"],
-                   help="htron reinforce ppo trpo ppo_cauchy trpo_cauchy sac (default htron)")
+                   help=" ".join(registry.names()) + " (default htron)")
     p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS) + " (default goal)")
     p.add_argument("--seeds", nargs="*", default=["0-5"], help="ranges and lists: 0-19, 0,3,7 (default 0-5)")
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")

@@ -36,12 +36,15 @@ def run_programs(tasks, jobs: int, scheduler: Optional[str] = None) -> list:
 
     address = scheduler_address(scheduler)
     if address is None:
-        from experiments.sweeps.process import process_cpus
+        from experiments.sweeps.process import compile_seconds, process_cpus
         from experiments.sweeps.thread_pool import run_in_threads
 
+        t0, compiled = time.time(), compile_seconds()
         results = run_in_threads(tasks, jobs)
         ENGINE_RUNS.append({"engine": "in-process", "jobs": jobs, "cpus": len(process_cpus()),
-                            "programs": [t.name for t in tasks]})
+                            "programs": [t.name for t in tasks], "started_at": round(t0, 3),
+                            "ended_at": round(time.time(), 3),
+                            "compile": {k: round(v - compiled[k], 2) for k, v in compile_seconds().items()}})
         return results
     results, record = run_on_cluster(tasks, address)
     ENGINE_RUNS.append(record)
@@ -81,10 +84,12 @@ def run_on_cluster(tasks, address: str):
     code = code_fingerprint()
     t0 = time.time()
     with Client(address, timeout=CONNECT_TIMEOUT) as client:
+        connected = time.time()
         resources = cluster_resources(client)
         if not resources["workers"]:
             raise RuntimeError(f"the Dask cluster at {address} has no workers")
         client.register_plugin(PinCpus(), name="htron-pin-cpus")  # before any task starts JAX on a worker
+        submitted = time.time()
         futures = [client.submit(train_program, *job, code, xla_flags(), pool_threads(), key=task_key(t.name, job[1]),
                                  pure=False, retries=0, priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
         name_of = {f.key: t.name for f, t in zip(futures, tasks)}
@@ -104,6 +109,8 @@ def run_on_cluster(tasks, address: str):
             bar.close()
     outputs = [done[f.key] for f in futures]
     record = {"engine": "dask", "scheduler": address, **resources, "wall_s": round(time.time() - t0, 2),
+              "started_at": round(t0, 3), "connected_at": round(connected, 3), "submitted_at": round(submitted, 3),
+              "ended_at": round(time.time(), 3),
               "tasks": {t.name: where for t, (_, where) in zip(tasks, outputs)}}
     return [results for results, _ in outputs], record
 

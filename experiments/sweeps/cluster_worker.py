@@ -12,7 +12,7 @@ from typing import Optional
 from distributed import WorkerPlugin, get_worker
 
 from experiments.common.portable_compile import pool_threads
-from experiments.sweeps.process import process_cpus, xla_flags
+from experiments.sweeps.process import compile_seconds, process_cpus, xla_flags
 
 
 def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list,
@@ -34,16 +34,19 @@ def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: 
         raise RuntimeError(f"worker {socket.gethostname()} sizes XLA's thread pool {pool_threads()}, the driver "
                            f"{driver_pool_threads} (experiments/common/portable_compile.py): start both the same way")
     cpus = process_cpus()  # PinCpus confined the process when the worker joined
-    t0 = time.time()
+    t0, compiled = time.time(), compile_seconds()
     if kind == "joint":
         results = run_joint_sweep(specs, checkpoint_dir, physics_threads=len(cpus))
     else:
         results = [run_sweep(specs[0], checkpoint_dir, physics_threads=len(cpus))]
-    return results, {**worker_record(cpus, time.time() - t0), **PINNED}
+    spent = {k: round(v - compiled[k], 2) for k, v in compile_seconds().items()}
+    return results, {**worker_record(cpus, time.time() - t0), **PINNED, "started_at": round(t0, 3),
+                     "ended_at": round(time.time(), 3), "compile": spent,
+                     "train_s": round(max(r.wall_time_s for r in results), 2)}
 
 
 # What claim_cpus did in this worker process: recorded with every task it runs.
-PINNED = {"pinned": False, "jax_started_before_pinning": None, "xla_pool_cpus": None}
+PINNED = {"pinned": False, "jax_started_before_pinning": None, "xla_pool_cpus": None, "jax_start_s": None}
 
 
 class PinCpus(WorkerPlugin):
@@ -66,7 +69,10 @@ def claim_cpus(worker) -> list:
 
     jax_module = sys.modules.get("jax._src.xla_bridge")
     PINNED["jax_started_before_pinning"] = bool(jax_module and jax_module.backends_are_initialized())
-    jax.devices()  # start the backend: its thread pool is sized now, by the unpinned affinity
+    t0 = time.time()
+    jax.devices()  # start the backend (its thread pool has its fixed size)
+    compile_seconds()  # start the compile clock before any task compiles
+    PINNED["jax_start_s"] = round(time.time() - t0, 3)
     mine = process_cpus()
     n = worker.state.nthreads
     if hasattr(os, "sched_setaffinity") and len(mine) > n and str(worker.name).isdigit():

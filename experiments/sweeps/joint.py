@@ -65,8 +65,10 @@ def run_joint_sweep(specs: Sequence[RunSpec], checkpoint_dir: Optional[str] = No
     state, metrics, wall_s, resumed = train_in_chunks(
         program, specs[0].num_updates, specs[0].chunk_updates, checkpoint_path(checkpoint_dir, joint_key(specs)),
         progress, stop_after_chunks, should_stop, physics_threads)
-    return [SweepResult(spec, by_runs(spec, metrics[spec.key()]), by_runs(spec, state[spec.key()].params), wall_s,
-                        (spec.num_updates - resumed) * n, resumed) for spec, n in zip(specs, steps)]
+    policies = program.policy_params(state)
+    return [SweepResult(spec, by_runs(spec, metrics[spec.key()]), by_runs(spec, state[spec.key()].params),
+                        by_runs(spec, policies[spec.key()]), wall_s, (spec.num_updates - resumed) * n, resumed)
+            for spec, n in zip(specs, steps)]
 
 
 def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str], episodes_per_update: int):
@@ -108,5 +110,8 @@ def joint_program(specs: Sequence[RunSpec]):
 
     steps = [env_steps_per_update(config, trainer.episode_length) * len(first.runs()) for config, trainer in built]
     state = jax.jit(jax.vmap(init))(rngs, sigmas, floats)
+    def policy_params(states):
+        return {k: trainer.algorithm.policy_params(states[k]) for k, (_, trainer) in zip(keys, built)}
+
     return Program(f"joint/{first.scenario}", state, lambda state, num: chunk_fn(num)(state, floats), sum(steps),
-                   sharding, env), steps
+                   sharding, env, policy_params), steps

@@ -199,6 +199,7 @@ class SweepResult:
     spec: RunSpec
     metrics: dict  # name -> [*spec.batch_shape, num_updates, num_envs]
     params: dict  # final policy (and value) params, leaves [*spec.batch_shape, ...]
+    policy: Any  # each run's algorithm.policy_params (make_policy's input), leaves [*spec.batch_shape, ...]
     wall_time_s: float  # training time summed over every process that worked on it (resumes too)
     env_steps: int
     resumed_from: int  # updates restored from a checkpoint (0: fresh)
@@ -233,7 +234,8 @@ def run_sweep(spec: RunSpec, checkpoint_dir: Optional[str] = None, progress=None
     state, metrics, wall_s, resumed = train_in_chunks(
         program, spec.num_updates, spec.chunk_updates, checkpoint_path(checkpoint_dir, spec.key()), progress,
         stop_after_chunks, should_stop, physics_threads)
-    return SweepResult(spec, by_runs(spec, metrics), by_runs(spec, state.params), wall_s,
+    return SweepResult(spec, by_runs(spec, metrics), by_runs(spec, state.params),
+                       by_runs(spec, program.policy_params(state)), wall_s,
                        (spec.num_updates - resumed) * program.steps_per_update, resumed)
 
 
@@ -247,6 +249,7 @@ class Program(NamedTuple):
     steps_per_update: int  # env steps of one update over the whole batch
     sharding: Any
     env: Any  # the env it steps (e.g. to set its physics threads between calls)
+    policy_params: Callable  # state -> the policy parameters of every run (the algorithm's policy_params)
 
 
 def sweep_program(spec: RunSpec) -> Program:
@@ -263,7 +266,7 @@ def sweep_program(spec: RunSpec) -> Program:
 
     steps_per_update = env_steps_per_update(config, trainer.episode_length) * len(spec.runs())
     return Program(f"{spec.method}/{spec.scenario}", state, lambda state, num: chunk_fn(num)(state, floats),
-                   steps_per_update, sharding, env)
+                   steps_per_update, sharding, env, trainer.algorithm.policy_params)
 
 
 # A spec trained again in the same process (a resume after a stop, Fig. 3 loading Fig. 2's

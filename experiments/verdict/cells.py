@@ -5,7 +5,8 @@
 | reading/<label>        | all six and SAC, goal                      | 120                 |
 | budget                 | HTRON, Reinforce, PPO, PPO (Cauchy), SAC   | 1200, read at 120, 360, 1200 |
 
-SAC joins every cell through amendment 13; it is not one of the paper's methods.
+Every method that is not the paper's (`htron_jax.registry`, SAC) joins every cell through
+amendment 13, each in a program of its own.
 
 The two readings are the first two, in protocol order, that passed R4 in the current study run
 other than the chosen one (results/study/selection.json): a rule, so no one picks them.
@@ -18,11 +19,13 @@ import json
 import os
 
 from experiments.common.provenance import REPO_ROOT
-from experiments.paper.settings import ALGO_PRESETS, COMPARED, QUICK_ALGO, run_spec
+from experiments.paper import settings as paper  # its method tables: read at each access
+from experiments.paper.settings import run_algo, run_spec
+from htron_jax import registry
 
 SEEDS = tuple(range(20))  # 0-5 are Fig. 2's reported seeds, 6-19 new (amendment 8)
 SIGMA = 0.25
-BUDGET_METHODS = ("htron", "reinforce", "ppo", "ppo_cauchy", "sac")
+BUDGET_PAPER_METHODS = ("htron", "reinforce", "ppo", "ppo_cauchy")  # amendment 8's; the others join (amendment 13)
 BUDGET_MULTIPLES = (1, 3, 10)  # read from the 10x runs at these multiples of the paper's budget
 PRESET = "calibrated"
 FULL = dict(seeds=SEEDS, updates=120, chunk=10, last=20)
@@ -42,15 +45,19 @@ class Cell:
     reads: tuple
 
 
+def budget_methods() -> tuple:
+    """The budget cell's methods: amendment 8's four, then every method that is not the paper's."""
+    return BUDGET_PAPER_METHODS + registry.names(in_paper=False)
+
+
 def programs_of(cells) -> dict:
     """{program name: specs}: each cell's paper methods as one joint program, and each method
     that is not the paper's (SAC) as a program of its own, so adding it moves no other run."""
-    from experiments.paper.settings import NOT_IN_THE_PAPER
-
+    alone = set(registry.names(in_paper=False))
     programs = {}
     for cell in cells:
-        programs[cell.name] = [s for s in cell.specs if s.method not in NOT_IN_THE_PAPER]
-        programs.update({f"{cell.name} ({s.method})": [s] for s in cell.specs if s.method in NOT_IN_THE_PAPER})
+        programs[cell.name] = [s for s in cell.specs if s.method not in alone]
+        programs.update({f"{cell.name} ({s.method})": [s] for s in cell.specs if s.method in alone})
     return programs
 
 
@@ -103,20 +110,21 @@ def make_cells(quick: bool, selection: dict = None) -> list:
         with open(os.path.join(REPO_ROOT, SELECTION)) as f:  # the committed study's, from any working directory
             selection = json.load(f)
     one = (("1x", size["updates"]),)
-    cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in COMPARED), one)
+    compared = paper.COMPARED
+    cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in compared), one)
              for sc in ("goal", "obstacles", "terrain")]
     env_args = {label: env for label, env, _, _ in READINGS}
     for label in other_readings(selection, [r[0] for r in READINGS]):
         env = reading_env(env_args[label])
         cells.append(Cell(f"reading/{label}", label, "goal",
-                          tuple(_spec(m, "goal", size, env_overrides=env) for m in COMPARED), one))
+                          tuple(_spec(m, "goal", size, env_overrides=env) for m in compared), one))
     top = BUDGET_MULTIPLES[-1]
     cells.append(Cell("budget", selection["reading"], "goal",
-                      tuple(_spec(m, "goal", size, budget=top) for m in BUDGET_METHODS),
+                      tuple(_spec(m, "goal", size, budget=top) for m in budget_methods()),
                       tuple((f"{k}x", k * size["updates"]) for k in BUDGET_MULTIPLES)))
     for cell in cells:  # every method keeps its tuned learning rate (amendment 8)
         for spec in cell.specs:
-            want = {**ALGO_PRESETS[PRESET].get(spec.method, {}), **(QUICK_ALGO.get(spec.method, {}) if quick else {})}
+            want = dict(run_algo(spec.method, quick, PRESET))
             if dict(spec.algo_overrides) != want:
                 raise AssertionError(f"{cell.name}/{spec.method}: algo_overrides {spec.algo_overrides} != {want}")
     return cells

@@ -5,8 +5,10 @@ Per seed: the mean return and the goal-reaching fraction (`success`) of the LAST
 before each read. Per (cell, read): (a) HTRON minus the best Gaussian baseline (of Reinforce,
 PPO and TRPO, the one with the highest mean return on the held-out tuning seeds, so the
 baseline is not picked on the seeds it is compared on), (b) HTRON minus Reinforce and (c), where
-the cell trained it, HTRON minus SAC (amendment 13), each the difference of seed means with a 95 % Welch interval, the smallest difference the seeds resolve
-(80 % power, two-sided 5 %), the Welch p-value and its Holm adjustment over every read-out.
+the cell trained it, HTRON minus each method that is not the paper's (`htron_jax.registry`;
+SAC, amendment 13), each the difference of seed means with a 95 % Welch interval, the smallest
+difference the seeds resolve (80 % power, two-sided 5 %), the Welch p-value and its Holm
+adjustment over every read-out.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from experiments.common.provenance import REPO_ROOT
 from experiments.common.rows import load_rows
 from experiments.common.stats import ALPHA, holm, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
+from htron_jax import registry
 
 LAST = 20
 GAUSSIAN = ("reinforce", "ppo", "trpo")
@@ -98,7 +101,7 @@ def differences(rows, ranking) -> list:
             raise ValueError(f"differences: cell {cell} read {read} has no HTRON rows")
         best, same_seed = best_gaussian(group, ranking), best_gaussian(group)
         others = [("htron - best gaussian", best), ("htron - reinforce", "reinforce")]
-        others += [("htron - sac", "sac")] if "sac" in by else []
+        others += [(f"htron - {m}", m) for m in registry.names(in_paper=False) if m in by]
         for comparison, other in others:
             for key, name in METRICS:
                 a = [r[key] for r in by["htron"]]
