@@ -11,7 +11,9 @@ import sys
 
 import pytest
 
-from experiments.common.portable_compile import NATIVE_ENV, POOL_ENV, PORTABLE_XLA_FLAG, XLA_POOL_THREADS
+from experiments.common.portable_compile import NATIVE_ENV, POOL_ENV, PORTABLE_XLA_FLAGS, XLA_POOL_THREADS
+
+PORTABLE = " ".join(PORTABLE_XLA_FLAGS)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TWO_CPUS = hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2
@@ -36,10 +38,11 @@ def test_importing_the_packages_starts_no_jax_backend():
 
 def test_importing_experiments_adds_the_flag_unless_told_not_to():
     show = "import htron_jax, experiments, os; print(os.environ.get('XLA_FLAGS', ''))"
-    assert python(show)[1] == [PORTABLE_XLA_FLAG]
+    assert python(show)[1] == [PORTABLE]
     assert python(show, XLA_FLAGS="--xla_cpu_enable_fast_min_max=false")[1] == [
-        f"--xla_cpu_enable_fast_min_max=false {PORTABLE_XLA_FLAG}"]
-    assert python(show, XLA_FLAGS="--xla_cpu_max_isa=SSE4_2")[1] == ["--xla_cpu_max_isa=SSE4_2"]  # the user's own cap
+        f"--xla_cpu_enable_fast_min_max=false {PORTABLE}"]
+    assert python(show, XLA_FLAGS="--xla_cpu_max_isa=SSE4_2")[1] == [  # the user's own cap
+        f"--xla_cpu_max_isa=SSE4_2 {PORTABLE_XLA_FLAGS[1]}"]
     assert python(show, **{NATIVE_ENV: "1"})[1] == [""]
 
 
@@ -99,4 +102,4 @@ def test_an_obstacle_sweep_with_sac_gives_the_same_bytes_on_one_cpu_and_on_two(t
 
 def test_importing_experiments_after_jax_started_without_the_flag_fails_naming_it():
     rc, _, err = python("import jax; jax.numpy.ones(1).block_until_ready(); import experiments")
-    assert rc != 0 and PORTABLE_XLA_FLAG in err and NATIVE_ENV in err
+    assert rc != 0 and PORTABLE in err and NATIVE_ENV in err

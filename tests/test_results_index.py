@@ -36,12 +36,13 @@ def test_status_names_each_problem(monkeypatch):
     code = "c" * 16
     monkeypatch.setattr(ri, "training_code_at", lambda commit: code)
     good = {"command": "python -m experiments.paper fig2", "git_commit": "a" * 40, "git_dirty": False,
-            "xla_flags": ri.PORTABLE_XLA_FLAG, "device": {"xla_pool_threads": ri.XLA_POOL_THREADS, "cpu_count": 16}}
+            "xla_flags": " ".join(ri.PORTABLE_XLA_FLAGS), "device": {"xla_pool_threads": ri.XLA_POOL_THREADS, "cpu_count": 16}}
     assert ri.status(good, code) == "fresh"
     assert ri.status({**good, "git_dirty": True}, code) == "dirty"
     assert ri.status({**good, "allow_dirty": True}, code) == "dirty"
     assert ri.status({**good, "git_commit_at_write": "b" * 40 + "-dirty"}, code) == "dirty"
     assert ri.status({**good, "xla_flags": ""}, code) == "native compile"
+    assert ri.status({**good, "xla_flags": ri.PORTABLE_XLA_FLAGS[0]}, code) == "native compile"  # YNNPACK on
     assert ri.status({**good, "device": {"cpu_count": 4}}, code) == "pool by CPUs compile"
     assert ri.status({**good, "device": {"cpu_count": 2}}, code) == "fresh"  # a 2-CPU pool before it was fixed
     assert ri.status(good, "d" * 16) == "other training code"

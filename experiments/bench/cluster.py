@@ -19,8 +19,6 @@ the numbers.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import json
 import os
@@ -29,7 +27,7 @@ import sys
 import tempfile
 import time
 
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 ARGV = ["--methods", "htron", "--scenarios", "goal", "--preset", "literal", "--seeds", "0-1", "--chunk", "10",
         "--jobs", "2"]
@@ -84,7 +82,8 @@ def where_time_goes(launched: float, wall: float, engine: dict) -> dict:
     the outputs after it; with each task's compile seconds (trace, lower, XLA) and training seconds."""
     start, end = engine["started_at"], engine["ended_at"]
     parts = {"driver_start_s": round(start - launched, 2), "engine_s": round(end - start, 2),
-             "outputs_s": round(launched + wall - end, 2), "compile_s": engine.get("compile")}
+             "outputs_s": round(launched + wall - end, 2), "compile_s": engine.get("compile"),
+             "connect_s": None, "first_task_start_s": None, "tail_s": None}
     tasks = list((engine.get("tasks") or {}).values())
     if tasks:
         parts.update(connect_s=round(engine["connected_at"] - start, 2),
@@ -105,8 +104,6 @@ def speed_summary(inproc: dict, one: dict, two: dict) -> dict:
 
 
 def main(argv=None):
-    from experiments.common.provenance import atomic_write_json, manifest
-
     p = argparse.ArgumentParser(prog="python -m experiments.bench.cluster", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=os.path.join("results", "bench", "cluster.json"))

@@ -22,8 +22,10 @@ import sys
 import time
 
 from experiments.bench.subprocess_runner import REPO_ROOT
-from experiments.common.portable_compile import NATIVE_ENV, PORTABLE_XLA_FLAG
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.portable_compile import NATIVE_ENV, PORTABLE_XLA_FLAGS
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
+from experiments.paper.settings import run_spec
+from experiments.sweeps.joint import check_joint, joint_program
 
 MARK = "@@COMPILE "
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
@@ -32,9 +34,6 @@ METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 def child(scenarios, updates, repeats):
     """In a fresh process: each scenario's joint program, compiled, then timed `repeats` times."""
     import jax
-
-    from experiments.paper.settings import run_spec
-    from experiments.sweeps.joint import check_joint, joint_program
 
     for scenario in scenarios:
         specs = check_joint([run_spec(m, scenario, 0.25, False, "calibrated") for m in METHODS])
@@ -63,8 +62,6 @@ def run_child(native: bool, args) -> list:
 
 
 def main(argv=None):
-    from experiments.common.provenance import atomic_write_json, manifest
-
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenarios", default="goal,obstacles")
     p.add_argument("--updates", type=int, default=2, help="policy updates per timed call")
@@ -95,7 +92,7 @@ def main(argv=None):
               f"{args.updates} updates: portable / native {med['portable'] / med['native']:.2f}")
     atomic_write_json(args.out, manifest(
         config={"scenarios": args.scenarios.split(","), "updates": args.updates, "repeats": args.repeats,
-                "seeds": 6, "methods": list(METHODS), "preset": "calibrated", "portable_flag": PORTABLE_XLA_FLAG},
+                "seeds": 6, "methods": list(METHODS), "preset": "calibrated", "portable_flags": list(PORTABLE_XLA_FLAGS)},
         seeds=list(range(6)), wall_time_s=time.time() - t_start, loadavg_before=load_before,
         loadavg_after=os.getloadavg(), scenarios=per_scenario, children=runs,
         note="steady seconds exclude compiling; children alternate native, portable, portable, native"))

@@ -17,7 +17,7 @@ import re
 import string
 from typing import Optional, Tuple, Union
 
-from experiments.common.portable_compile import PORTABLE_XLA_FLAG
+from experiments.common.portable_compile import compile_kind
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DOC_FILES = ("README.md", "docs/*.md")
@@ -114,7 +114,7 @@ def table_rows(table: Table) -> list:
             resumed = row.get("resumed_updates")
             counts = resumed.values() if isinstance(resumed, dict) else [resumed]  # per run, or one program's
             row["_resumed"] = None if resumed is None else any(v > 0 for v in counts)
-            row["_compile"] = "portable" if PORTABLE_XLA_FLAG in str(row.get("xla_flags", "")).split() else "native"
+            row["_compile"] = compile_kind(str(row.get("xla_flags", "")))
     else:
         data = _load(table.source)
         if table.rows:

@@ -17,7 +17,7 @@ import subprocess
 import tarfile
 import tempfile
 
-from experiments.common.portable_compile import PORTABLE_XLA_FLAG, XLA_POOL_THREADS
+from experiments.common.portable_compile import PORTABLE_XLA_FLAGS, XLA_POOL_THREADS, compile_kind
 from experiments.common.fingerprint import tree_fingerprint
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -70,10 +70,10 @@ def dirty(manifest: dict) -> bool:
 
 
 def compile_of(manifest: dict) -> str:
-    """"portable": the instruction-set cap and XLA's pool at its fixed size, or a pool that a
-    machine with that many CPUs sized alike before the size was fixed (the same bytes, tested);
-    "pool by CPUs": the cap, but a pool of another size; "native": no cap."""
-    if PORTABLE_XLA_FLAG not in str(manifest.get("xla_flags", "")).split():
+    """"portable": the portable flags and XLA's pool at its fixed size, or a pool that a machine
+    with that many CPUs sized alike before the size was fixed (the same bytes, tested); "pool by
+    CPUs": the flags, but a pool of another size; "native": not every portable flag."""
+    if compile_kind(str(manifest.get("xla_flags", ""))) != "portable":
         return "native"
     device = manifest.get("device") or {}
     pool = device.get("xla_pool_threads", device.get("cpu_count"))
