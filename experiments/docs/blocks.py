@@ -309,15 +309,21 @@ BLOCKS = {
         ("speed-up", "{speedup_joint_vs_separate_2_at_a_time:.2f}x"),
         ("compile: joint / separate s", "{joint.compile_s:.0f} / {separate_1_at_a_time.compile_s:.0f}"))),
     "cluster-runs": Table("results/bench/cluster.json", rows="runs", columns=(
-        ("engine", "{name}"), ("sweep wall s", "{wall_s:.1f}"), ("cluster start s", "{cluster_start_s:.1f}"),
+        ("programs", "{size}"), ("engine", "{name}"), ("sweep wall s", "{wall_s:.1f}"),
+        ("driver start s", "{parts.driver_start_s:.1f}"), ("compile s (all tasks)", "{parts.compile_s.backend_compile_s:.1f}"),
+        ("first task starts after s", "{parts.first_task_start_s:.1f}"), ("cluster start s", "{cluster_start_s:.1f}"),
         ("load average before → after", "{loadavg_before.0:.1f} → {loadavg_after.0:.1f}"),
         ("episodes.csv = in-process bytes", "{episodes_csv_identical_to_in_process}")),
-        note="4 equal programs, each run from scratch, compiles included; one run on a 2-core machine shared with "
-             "other jobs (the load average is the 1-minute one)."),
+        note="4 equal programs of 2 seeds, each run from scratch, compiles included: \"fig2\" 120 updates of 300 steps, "
+             "\"compile-bound\" 20 of 100. Compile s: XLA's backend compile summed over the programs (JAX's own timing "
+             "events); the load average is the 1-minute one."),
     "cluster-summary": Table("results/bench/cluster.json", transpose=("measure", "measured [goal]"), columns=(
-        ("speed-up, 2 workers over 1", "{summary.speedup_2_workers:.2f}x [>= {summary.goals.speedup_2_workers_min}x]"),
-        ("overhead, 2 workers x 1 CPU over in-process on 2 CPUs",
-         "{summary.overhead_vs_in_process:+.1%} [<= {summary.goals.overhead_vs_in_process_max:.0%}]"))),
+        ("speed-up, 2 workers over 1 (fig2 programs)",
+         "{summary.speedup_2_workers:.2f}x [>= {summary.goals.speedup_2_workers_min}x]"),
+        ("overhead, 2 workers x 1 CPU over in-process on 2 CPUs (fig2 programs)",
+         "{summary.overhead_vs_in_process:+.1%} [<= {summary.goals.overhead_vs_in_process_max:.0%}]"),
+        ("speed-up, 2 workers over 1 (compile-bound programs)", "{summary.compile_bound.speedup_2_workers:.2f}x"),
+        ("overhead over in-process (compile-bound programs)", "{summary.compile_bound.overhead_vs_in_process:+.1%}"))),
     "speed-env": Table("results/bench/env.json", rows="ratios", sort="key", columns=(
         ("batch", "{key}"), ("MJX / C, raw physics", "{mjx_over_c_raw_physics:.3f}"),
         ("MJX / C, goal env", "{mjx_over_c_env_goal:.3f}"), ("MJX / C, obstacle env", "{mjx_over_c_env_obstacles:.3f}"),
