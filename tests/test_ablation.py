@@ -14,6 +14,7 @@ from toy_envs import CountdownEnv
 
 from experiments.ablation import cells as c
 from experiments.ablation import readout
+from experiments.ablation.__main__ import main, parse_args
 from experiments.common.stats import holm
 from experiments.paper.settings import ALGO_PRESETS, run_spec
 from experiments.sweeps.joint import check_joint
@@ -103,8 +104,6 @@ def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_
     import os
     import shutil
 
-    from experiments.ablation.__main__ import main
-
     shutil.copy(os.path.join("results", "ablation", "per_seed.csv"), tmp_path / "per_seed.csv")
     main(["--readout-only", "--out", str(tmp_path)])
     for name in ("summary.csv", "summary.md"):
@@ -114,8 +113,6 @@ def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_
 
 
 def test_cli_help_and_bad_jobs():
-    from experiments.ablation.__main__ import parse_args
-
     with pytest.raises(SystemExit) as e:
         parse_args(["--jobs", "0"])
     assert e.value.code == 2

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from toy_envs import CountdownEnv, PointGoalEnv
 
+import envs
 from htron_jax import (
     METHODS,
     HTRONConfig,
@@ -19,6 +20,8 @@ from htron_jax import (
     make_trainer,
     project_inf_norm,
 )
+from htron_jax.config import check_action_bound
+from htron_jax.networks import make_policy_network, make_value_network
 
 TINY_LENGTH = 5  # episode length of the tiny runs (the toy envs define none, so it is passed)
 
@@ -282,9 +285,6 @@ def test_deterministic_evaluation_uses_the_projected_mean():
 
 
 def test_action_bound_above_the_envs_own_bound_is_an_error_naming_both():
-    import envs
-    from htron_jax.config import check_action_bound
-
     nav = envs.make("htron_goal", backend="c")
     with pytest.raises(ValueError, match=r"action_bound=2.0 exceeds the env's own action bound HtronNavEnv.action_bound=1.0"):
         make_trainer(nav, make_config("htron", action_bound=2.0))
@@ -317,8 +317,6 @@ def test_runs_on_a_standard_brax_env():
 def test_vmapped_init_uses_no_lapack():
     """Batched QR (orthogonal init under vmap) deadlocked XLA's 2-thread CPU pool: keep
     network initialisation free of linear-algebra kernels."""
-    from htron_jax.networks import make_policy_network, make_value_network
-
     obs = jnp.zeros((724,))
     for net in (make_policy_network(2), make_value_network()):
         jaxpr = str(jax.make_jaxpr(jax.vmap(lambda k, n=net: n.init(k, obs)))(jax.random.split(jax.random.PRNGKey(0), 6)))
@@ -331,8 +329,6 @@ def test_vmapped_init_uses_no_lapack():
 def test_pytorch_init_matches_nn_linear_default():
     """network_init='pytorch': every kernel and bias ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's
     nn.Linear default), so the initial mean is clearly non-zero; 'scaled' keeps it ~0."""
-    from htron_jax.networks import make_policy_network
-
     obs = jax.random.normal(jax.random.PRNGKey(1), (256, 4)) * jnp.array([20.0, 1.0, 0.5, 0.5])
     net = make_policy_network(2, (64, 64), network_init="pytorch")
     params = net.init(jax.random.PRNGKey(0), obs)["params"]

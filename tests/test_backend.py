@@ -12,9 +12,13 @@ import sys
 
 import pytest
 
+from experiments.bench import gpu
 from experiments.common.backend import backend_argv, backend_folder, on_backend, with_backend
 from experiments.common.cli import experiment_parser, output_folder
+from experiments.common.provenance import atomic_write_json
+from experiments.common.reproduced import IDENTICAL, report
 from experiments.paper.settings import FIGURES, METHODS, out_dir, run_spec, sigma_for
+from experiments.sweeps import cli as sweep
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -71,9 +75,6 @@ def test_other_backends_write_beside_the_committed_results():
 
 
 def test_reproduction_check_calls_mjx_results_new(tmp_path):
-    from experiments.common.provenance import atomic_write_json
-    from experiments.common.reproduced import IDENTICAL, report
-
     def git(*args):
         subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
 
@@ -92,8 +93,6 @@ def test_reproduction_check_calls_mjx_results_new(tmp_path):
 
 
 def test_sweep_cli_backend():
-    from experiments.sweeps import cli as sweep
-
     base = ["--methods", "htron", "--scenarios", "goal", "--seeds", "0", "--updates", "2", "--chunk", "1"]
     (c,), (m,) = sweep.prepare(base).cells, sweep.prepare(base + ["--backend", "mjx"]).cells
     assert c.spec.env_overrides[0] == ("backend", "c") and m.spec.env_overrides[0] == ("backend", "mjx")
@@ -118,8 +117,6 @@ def test_make_passes_backend_only_when_given(target):
 
 def test_bench_gpu_without_an_accelerator_writes_nothing(tmp_path, capsys):
     import jax
-
-    from experiments.bench import gpu
 
     if jax.default_backend() != "cpu":
         pytest.skip("this machine has an accelerator")

@@ -8,8 +8,8 @@ import pytest
 
 from envs import drive, robot
 from experiments.bench import physics_checks as pc
-from experiments.bench.physics import parse_args
-from experiments.bench.physics_model import LEGACY, Candidate, applied, contact_edit
+from experiments.bench.physics import _worst, parse_args
+from experiments.bench.physics_model import CURRENT, LEGACY, Candidate, applied, contact_edit, reference_of
 
 
 def traj(xy, yaw, z=0.3):
@@ -104,8 +104,6 @@ def test_bad_candidates_are_refused(cand, match):
 
 def test_worst_case_over_ragged_start_sets():
     """A default start set has one key, a calibrated one several: the summary must take both."""
-    from experiments.bench.physics import _worst
-
     assert _worst([[0.1], [0.3, 0.2], [[0.05, None], [0.4]]]) == 0.4
     assert _worst([[None]]) is None
 
@@ -121,8 +119,6 @@ def test_cli_refuses_unknown_names():
 
 def test_reference_pins_the_effective_contact_time_constant():
     """At dt 0.02 MuJoCo clamps solref 0.02 to 0.04; the dt 0.002 reference must not stiffen it."""
-    from experiments.bench.physics_model import CURRENT, reference_of
-
     ref = reference_of(CURRENT)
     hf = robot.HfieldSpec(8, 8, 5.0, 5.0, 1.0)
     with applied(ref):

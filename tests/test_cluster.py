@@ -25,10 +25,12 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from experiments.common.cli import QUICK_XLA_FLAGS  # noqa: E402
 from experiments.common.portable_compile import XLA_POOL_THREADS  # noqa: E402
 
 from experiments.sweeps import cli as sweep  # noqa: E402
-from experiments.sweeps.cluster import run_programs  # noqa: E402
+from experiments.sweeps import process, runner  # noqa: E402
+from experiments.sweeps.cluster import run_programs, scheduler_address  # noqa: E402
 from experiments.sweeps.runner import RunSpec  # noqa: E402
 from experiments.sweeps.thread_pool import Task  # noqa: E402
 
@@ -113,8 +115,6 @@ def cli_cluster(tmp_path_factory):
 @needs_two_cpus
 def test_a_sweep_on_a_cli_started_mixed_cluster_writes_the_in_process_bytes(tmp_path, in_process, cli_cluster,
                                                                           monkeypatch):
-    from experiments.sweeps import process, runner
-
     argv = [*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt")]
     out = sweep.main([*argv, "--scheduler", cli_cluster])
     same_files(in_process, out)
@@ -159,8 +159,6 @@ def test_a_bad_config_fails_on_the_driver_naming_the_field():
 
 
 def test_the_cli_reads_the_scheduler_from_the_environment(monkeypatch):
-    from experiments.sweeps.cluster import scheduler_address
-
     monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
     assert scheduler_address() is None and scheduler_address("tcp://127.0.0.1:1") == "tcp://127.0.0.1:1"
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:2")
@@ -214,8 +212,6 @@ def run_module(args, cwd, scheduler=None):
     (("experiments.verdict", "--quick"), "results/quick/verdict", ("per_seed.csv", "differences.csv"), ()),
 ], ids=["fig2", "verdict"])
 def test_quick_targets_on_two_workers_write_the_in_process_bytes(tmp_path, target, folder, csvs, summaries):
-    from experiments.common.cli import QUICK_XLA_FLAGS
-
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     run_module(target, tmp_path / "a")
     quick_flags = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAGS}".strip()  # the --quick driver's

@@ -14,6 +14,7 @@ import sys
 
 import pytest
 
+from experiments.bench import reproduce
 from experiments.common import provenance
 
 REPO = provenance.REPO_ROOT
@@ -34,7 +35,7 @@ def repo(tmp_path, monkeypatch):
     _git(tmp_path, "add", ".")
     _git(tmp_path, "commit", "-qm", "init")
     monkeypatch.setattr(provenance, "REPO_ROOT", str(tmp_path))
-    monkeypatch.setattr(provenance, "ALLOW_DIRTY", False)
+    monkeypatch.setattr(provenance, "_START", None)  # this repo's start, recorded by its first refuse_dirty_tree
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
@@ -88,8 +89,6 @@ def test_the_folders_written_from_any_tree_are_never_committed():
 
 def test_allow_dirty_runs_and_the_manifest_records_it(repo, capsys):
     """End to end through an entry point (the cheap one: bench.reproduce, no training)."""
-    from experiments.bench import reproduce
-
     (repo / "envs" / "a.py").write_text("x = 2\n")
     out = os.path.join("results", "bench", "reproduce.json")
     with pytest.raises(SystemExit) as e:

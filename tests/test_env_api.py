@@ -11,6 +11,7 @@ import pytest
 
 import envs
 import envs.terrain
+from envs.config import TREE_RADIUS_M, max_trees
 from env_helpers import CONTRACT_STEPS, check_env_contract
 
 EPISODE = CONTRACT_STEPS
@@ -131,8 +132,6 @@ def test_obstacles_random_per_reset_and_clear_of_start_goal():
 def test_tree_count_is_capped_by_what_the_map_holds():
     """At config.max_trees (the trees of the largest radius a map holds side by side) the env builds
     and its reset lays out every tree (traced, not compiled); one more is refused, naming both."""
-    from envs.config import TREE_RADIUS_M, max_trees
-
     cap = max_trees(100.0)
     assert cap == int(100.0 / (2 * TREE_RADIUS_M[1])) ** 2 == 125**2 and max_trees(50.0) == 62**2
     envs.NavConfig(scenario="obstacles", n_trees=cap).validate()

@@ -10,8 +10,15 @@ import jax
 import numpy as np
 import pytest
 
+import envs
+from experiments.paper import train_all as ta
+from experiments.paper.train_all import groups_of, split_by_method
+from experiments.sweeps import programs as scheduling
+from experiments.sweeps import thread_pool
 from experiments.sweeps.joint import run_joint_sweep
 from experiments.sweeps.runner import RunSpec, SweepStopped, run_sweep
+from experiments.sweeps.schedule import program_cost
+from htron_jax.rollout import from_action_fn, reset_episodes, run_episodes, run_episodes_together
 
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 # The fast check: a REINFORCE-type and an actor-critic method (Eq. (7) and TRPO, Cauchy both);
@@ -70,9 +77,6 @@ def test_joint_with_a_sigma_grid_is_bit_identical():
 def test_obstacles_lockstep_equals_each_method_alone():
     """Six methods' envs stepped together give each the observation (lidar scan included) it gets
     stepped alone. At the suite's flags; tests/test_split_invariance.py checks it as experiments compile."""
-    import envs
-    from htron_jax.rollout import from_action_fn, reset_episodes, run_episodes, run_episodes_together
-
     env = envs.make("htron_obstacles", backend="c", episode_length=8, n_beams=72)
     act = from_action_fn(lambda obs: jax.numpy.tanh(obs[:, :2] * 0.7 + 0.3))
 
@@ -127,8 +131,6 @@ def test_specs_that_differ_in_more_than_method_are_refused(change, field):
 
 def tiny_figures(tmp_path, monkeypatch):
     """train_all on 2-update, 1-seed specs of HTRON and Reinforce on goal, checkpoints in tmp_path."""
-    from experiments.paper import train_all as ta
-
     def tiny(method, scenario, sigma, quick, preset="literal", budget_factor=1, backend="c"):
         return RunSpec(method, scenario, seeds=(0,), sigmas=(sigma,), num_updates=2, chunk_updates=2,
                        env_overrides=TINY)
@@ -164,8 +166,6 @@ def test_fig3_first_trains_fig2s_whole_program_so_fig2_trains_nothing(tmp_path, 
 
 def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(monkeypatch):
     """The longest program first, so two at once stay busy to the end; ties keep the given order."""
-    from experiments.sweeps import programs as scheduling, thread_pool
-
     started = []
 
     def fake_run_in_threads(tasks, jobs):
@@ -182,8 +182,6 @@ def test_run_joint_programs_starts_the_most_episodes_first_and_returns_by_name(m
 
 
 def test_the_obstacle_scene_is_split_in_two_by_method_and_nothing_else_is():
-    from experiments.paper.train_all import split_by_method
-
     def specs(names):
         return [SimpleNamespace(method=n) for n in names]
 
@@ -194,8 +192,6 @@ def test_the_obstacle_scene_is_split_in_two_by_method_and_nothing_else_is():
 
 
 def test_a_method_not_in_the_paper_is_a_program_of_its_own_and_moves_no_other_run():
-    from experiments.paper.train_all import groups_of, program_cost, split_by_method
-
     paper = groups_of("fig2", False, ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy"),
                       ("goal", "obstacles"), "calibrated")
     with_sac = groups_of("fig2", False, ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy", "sac"),

@@ -5,10 +5,14 @@ from __future__ import annotations
 import jax
 import numpy as np
 import pytest
+from toy_envs import PointGoalEnv
 
 from experiments.common.stats import wilson_ci95
-from experiments.mechanism.measure import bound_counts, progress_from_steps
+from experiments.mechanism import HEADS
+from experiments.mechanism.measure import bound_counts, initial_groups, initial_states, progress_from_steps
 from experiments.mechanism.summary import bound_fractions, distribution_stats, group_rows, rate_cells, survival
+from experiments.paper.settings import ALGO_PRESETS
+from htron_jax.train import make_config
 
 
 def test_progress_is_best_and_final_decrease_of_the_goal_distance():
@@ -66,17 +70,10 @@ def test_group_rows_from_hand_made_measurements():
 
 
 def test_both_heads_start_from_the_same_initial_network_of_the_preset():
-    from experiments.mechanism import HEADS
-    from experiments.mechanism.measure import initial_groups, initial_states
-    from toy_envs import PointGoalEnv
-
     env = PointGoalEnv()  # a toy env: the trainers need only its spaces and episode length
     env.episode_length = 5
     groups = initial_groups(env, (0.25, 0.5), HEADS, "calibrated")
     assert [(g[0], g[2]) for g in groups] == [("cauchy", 0.25), ("cauchy", 0.5), ("gaussian", 0.25), ("gaussian", 0.5)]
-    from experiments.paper.settings import ALGO_PRESETS
-    from htron_jax.train import make_config
-
     init = make_config("htron", **ALGO_PRESETS["calibrated"]["htron"]).network_init  # the preset's init
     assert all(g[3].config.network_init == init for g in groups)
     states = initial_states(groups, (0, 1))

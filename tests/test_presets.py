@@ -8,7 +8,11 @@ import brax.envs
 import pytest
 
 import envs
+from envs.config import NavConfig
 from experiments.paper import settings as paper
+from experiments.study.protocol import READINGS
+from experiments.sweeps import grid
+from htron_jax.train import make_config
 
 
 def test_unknown_preset_is_an_error_naming_it():
@@ -59,11 +63,6 @@ def test_calibrated_preset_is_what_the_study_selected():
     """envs/presets.py and paper.ALGO_PRESETS hold exactly what results/study/ chose: the planner
     axes per scenario, the chosen learning reading on top, and each method's tuned learning rate."""
     import json
-
-    from envs.config import NavConfig
-    from experiments.sweeps import grid
-    from experiments.study.protocol import READINGS
-    from htron_jax.train import make_config
 
     with open(os.path.join("results", "study", "selection.json")) as f:
         selection = json.load(f)

@@ -8,7 +8,8 @@ import subprocess
 
 import pytest
 
-from experiments.common import provenance
+from experiments.common import cli, provenance
+from experiments.common.provenance import cpu_model_and_isa
 
 REPO = provenance.REPO_ROOT
 
@@ -81,8 +82,6 @@ def test_a_smoke_test_compiles_as_make_test_and_its_manifest_says_so(monkeypatch
     (after, the flags would silently not apply); a manifest records the flags in force."""
     from jax._src import xla_bridge
 
-    from experiments.common import cli
-
     monkeypatch.setenv("XLA_FLAGS", "--xla_mine=1")
     monkeypatch.setattr(xla_bridge, "backends_are_initialized", lambda: False)
     assert cli.compile_for_a_smoke_test() == "--xla_mine=1 " + cli.QUICK_XLA_FLAGS == os.environ["XLA_FLAGS"]
@@ -99,8 +98,6 @@ def test_a_smoke_test_compiles_as_make_test_and_its_manifest_says_so(monkeypatch
 
 
 def test_the_manifest_names_the_cpu_and_its_vector_extensions(tmp_path):
-    from experiments.common.provenance import cpu_model_and_isa
-
     info = tmp_path / "cpuinfo"
     info.write_text("processor\t: 0\nmodel name\t: Some CPU 9000\nflags\t\t: fpu sse4_2 avx avx2 fma avx512f\n\n"
                     "processor\t: 1\nmodel name\t: Some CPU 9000\nflags\t\t: fpu sse4_2 avx avx2 fma avx512f\n")

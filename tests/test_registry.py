@@ -21,6 +21,7 @@ from experiments.paper import settings as paper
 from experiments.paper import train_all
 from experiments.study import tune
 from experiments.sweeps import cli as sweep
+from experiments.sweeps import schedule
 from experiments.sweeps.runner import RunSpec, per_episode, run_sweep
 from experiments.verdict import cells as verdict_cells
 from experiments.verdict import readout
@@ -99,7 +100,10 @@ def test_the_toy_is_a_program_of_its_own_and_moves_no_other_run(toy):
     without = train_all.split_by_method(train_all.groups_of("fig2", False, PAPER + ("sac",), ("goal",), "calibrated"))
     assert {k: v for k, v in with_toy.items() if k[2] != "toy"} == without
     assert [s.method for s in with_toy[("goal", (0.25,), "toy")]] == ["toy"]
-    assert train_all.program_cost(with_toy[("goal", (0.25,), "toy")]) == 2.5
+    (spec,) = with_toy[("goal", (0.25,), "toy")]  # its registry `cost` (2.5) x the goal scene's (1) x its env steps
+    steps = (len(spec.runs()) * spec.num_updates * make_config("toy").episodes_per_update
+             * paper.env_config(spec).episode_length)
+    assert schedule.program_cost([spec]) == 2.5 * steps
 
 
 def test_the_verdict_trains_the_toy_in_every_cell_and_reads_htron_minus_it(toy):

@@ -7,7 +7,8 @@ import numpy as np
 from toy_envs import CountdownEnv
 
 from htron_jax import CAUCHY, collect_episodes, episode_metrics
-from htron_jax.rollout import make_policy_fn
+from htron_jax.advantages import generalized_advantages
+from htron_jax.rollout import from_obs, from_planner, make_policy_fn, run_episodes
 
 
 def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
@@ -36,8 +37,7 @@ def test_rollout_freezes_ended_episodes_and_reports_metrics_by_contract():
 
 def test_planners_and_policies_share_one_rollout():
     """A planner (one unbatched state -> action) and the equivalent policy give identical transitions."""
-    from htron_jax.planners import evaluate_planner
-    from htron_jax.rollout import from_planner
+    from htron_jax.planners import evaluate_planner  # the planners are optional: only where a test runs them
 
     env = CountdownEnv(episode_steps=3, action_size=2)
     action = jnp.array([0.5, -2.0])  # out of the box: both go through the same projection
@@ -54,7 +54,6 @@ def test_planners_and_policies_share_one_rollout():
 def test_nan_from_stepping_an_ended_episode_never_reaches_a_metric_or_record():
     """CountdownEnv returns NaN everywhere once stepped after its end: policy and planner paths."""
     from htron_jax.planners import evaluate_planner
-    from htron_jax.rollout import from_obs, run_episodes
 
     env = CountdownEnv(episode_steps=2, action_size=2)
     planner_metrics = jax.jit(lambda rng: evaluate_planner(env, lambda s: jnp.ones(2), rng, 3, 6))(jax.random.PRNGKey(0))
@@ -91,9 +90,6 @@ def test_the_rollouts_time_limit_is_a_truncation_that_gae_bootstraps():
     an env's end as a terminal (truncated 0, also on the last step), and an end the env marks
     `info['truncation'] = 1` (as Brax's EpisodeWrapper does) as a time-out. GAE (PPO, TRPO) then
     bootstraps V of the next observation at a time-out and not at a terminal: here V = 10."""
-    from htron_jax.advantages import generalized_advantages
-    from htron_jax.rollout import run_episodes
-
     V, gamma, lam = 10.0, 0.9, 0.5
     act = lambda rng, state: (jnp.zeros((1, 2)), jnp.zeros(1), jnp.full((1,), V))  # noqa: E731
     ends_after_3 = CountdownEnv(episode_steps=3, action_size=2)

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from experiments.common import provenance
+from experiments.sweeps import runner
+from experiments.sweeps.runner import RunSpec, SweepStopped, run_sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -51,8 +53,6 @@ def load(path):
 @pytest.fixture(scope="module")
 def uninterrupted():
     """SPEC run to the end in this process: the numbers every other run here must give."""
-    from experiments.sweeps.runner import RunSpec, run_sweep
-
     return {k: np.asarray(v) for k, v in run_sweep(RunSpec(**SPEC)).metrics.items()}
 
 
@@ -73,8 +73,6 @@ def test_resume_after_sigkill_is_identical(tmp_path, uninterrupted):
     # No temp files or half-written checkpoints left behind are ever read: the checkpoint is complete.
     # Resumed here (the killed process's checkpoint, this process's compiled program): the first
     # chunks' numbers come from the killed process, the rest from this one, and all must match.
-    from experiments.sweeps.runner import RunSpec, run_sweep
-
     result = run_sweep(RunSpec(**SPEC), checkpoint_dir=str(ckpt))
     assert 0 < result.resumed_from < SPEC["num_updates"]
     got = {k: np.asarray(v) for k, v in result.metrics.items()}
@@ -119,8 +117,6 @@ def test_manifest_records_what_is_needed_to_trace_a_number(tmp_path):
 
 
 def test_run_spec_validation_and_key():
-    from experiments.sweeps.runner import RunSpec
-
     with pytest.raises(ValueError, match="sigmas must be positive finite numbers, got \\(-1.0,\\)"):
         RunSpec("htron", "goal", sigmas=(-1.0,)).validate()
     with pytest.raises(ValueError, match="num_updates must be a positive integer, got 0"):
@@ -132,8 +128,6 @@ def test_run_spec_validation_and_key():
 def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_path, uninterrupted):
     """reproduce --jobs N runs sweeps concurrently: each must still match its solo run exactly."""
     from concurrent.futures import ThreadPoolExecutor
-
-    from experiments.sweeps.runner import RunSpec, run_sweep
 
     same_as_fixture = RunSpec(**SPEC)
     other = RunSpec(**{**SPEC, "method": "reinforce", "sigmas": (0.5,), "chunk_updates": 3})
@@ -154,8 +148,6 @@ def test_sweeps_running_at_once_in_threads_give_the_numbers_they_give_alone(tmp_
 def test_a_spec_trained_again_in_the_process_reuses_its_compiled_program(uninterrupted):
     """runner.cached_program: the second run_sweep of SPEC here builds (traces, compiles) nothing,
     gives the same numbers, and runs with the physics threads it is given, then a fresh build's."""
-    from experiments.sweeps import runner
-
     spec = runner.RunSpec(**SPEC)
     before = runner._kept.cache_info()
     again = runner.run_sweep(spec, physics_threads=1)
@@ -171,8 +163,6 @@ def test_a_spec_trained_again_in_the_process_reuses_its_compiled_program(uninter
 
 def test_should_stop_ends_a_sweep_after_a_checkpointed_chunk(tmp_path):
     from flax import serialization
-
-    from experiments.sweeps.runner import RunSpec, SweepStopped, run_sweep
 
     spec = RunSpec("htron", "goal", seeds=(0,), num_updates=4, chunk_updates=2,
                    env_overrides=(("backend", "c"), ("episode_length", 20)))

@@ -13,9 +13,11 @@ import numpy as np
 import pytest
 from toy_envs import PointGoalEnv
 
+from experiments.sweeps.joint import run_joint_sweep
+from experiments.sweeps.runner import RunSpec, SweepStopped, run_sweep
 from htron_jax import NumpyPolicy, export_policy, make_config, make_train, make_trainer, replay
 from htron_jax.rollout import Transition, project_inf_norm
-from htron_jax.sac import gradient_steps_per_update, replay_rows, squashed_gaussian_log_prob
+from htron_jax.sac import gradient_steps_per_update, replay_rows, sample_action, squashed_gaussian_log_prob
 
 TINY_LENGTH = 5
 TINY = dict(episodes_per_update=2, num_updates=4, hidden_sizes=(8,), batch_size=8, min_replay=15,
@@ -93,8 +95,6 @@ ENGINE_ALGO = (("batch_size", 16), ("hidden_sizes", (16,)), ("min_replay", 16))
 
 
 def engine_specs(methods=("htron", "sac")):
-    from experiments.sweeps.runner import RunSpec
-
     return [RunSpec(m, "goal", seeds=(0, 1), num_updates=4, chunk_updates=2,
                     env_overrides=(("backend", "c"), ("episode_length", 16)),
                     algo_overrides=ENGINE_ALGO if m == "sac" else ()) for m in methods]
@@ -103,9 +103,6 @@ def engine_specs(methods=("htron", "sac")):
 def test_joint_program_and_resume_after_a_stop_equal_sac_alone(tmp_path):
     """run_sweep of SAC alone == SAC in a joint program with HTRON, stopped after one chunk and
     resumed from its checkpoint (4 updates in chunks of 2: metrics and params bit for bit)."""
-    from experiments.sweeps.joint import run_joint_sweep
-    from experiments.sweeps.runner import SweepStopped, run_sweep
-
     specs = engine_specs()
     alone = run_sweep(specs[1])
     with pytest.raises(SweepStopped):
@@ -228,5 +225,4 @@ def test_sac_state_carries_no_fixed_scale_and_its_stochastic_policy_is_its_train
     policy_params = trainer.algorithm.policy_params(state)
     obs, rng = jnp.ones((5, 2)), jax.random.PRNGKey(3)
     sampled = trainer.algorithm.make_policy(policy_params, deterministic=False)(obs, rng)
-    from htron_jax.sac import sample_action
     np.testing.assert_array_equal(sampled, sample_action(trainer.policy_network, state.params["policy"], obs, rng)[0])

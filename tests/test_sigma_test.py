@@ -8,7 +8,9 @@ import pytest
 from scipy import stats
 
 from experiments.common.stats import holm
+from experiments.paper.settings import ALGO_PRESETS, run_spec
 from experiments.sigma_test import readout
+from experiments.sigma_test.__main__ import FULL, main, make_specs
 
 
 def rows_of(returns: dict, goal=0.0, seeds=5):
@@ -61,9 +63,6 @@ def test_a_missing_method_is_an_error_naming_it():
 
 
 def test_specs_are_the_figures_goal_runs_at_the_four_sigmas_with_tuned_learning_rates():
-    from experiments.paper.settings import ALGO_PRESETS, run_spec
-    from experiments.sigma_test.__main__ import FULL, make_specs
-
     specs = make_specs(quick=False)
     assert [s.method for s in specs] == list(readout.METHODS)
     for s in specs:
@@ -75,8 +74,6 @@ def test_specs_are_the_figures_goal_runs_at_the_four_sigmas_with_tuned_learning_
 def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
     import os
     import shutil
-
-    from experiments.sigma_test.__main__ import main
 
     committed = os.path.join("results", "sigma")
     shutil.copy(os.path.join(committed, "per_seed.csv"), tmp_path / "per_seed.csv")

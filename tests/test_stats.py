@@ -8,10 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
+import envs
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
-from experiments.paper.table1 import (CAPTION, end_states_markdown, eval_key, per_seed, per_seed_counts, rate_cells,
-                                     table_markdown, table_row)
+from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
+from experiments.paper import table1 as t1
+from experiments.paper.settings import COMPARED, PLANNERS, SCENARIOS, settings, trainer_for
+from experiments.paper.table1 import (CAPTION, LearnedEvaluator, end_states_markdown, eval_key, evaluation_metrics, per_seed,
+                                     per_seed_counts, rate_cells, table_markdown, table_row)
+from htron_jax.rollout import from_action_fn
 
 T975_DOF1 = 12.706204736  # Student t 97.5% quantiles, from a t table
 T975_DOF3 = 3.182446305
@@ -199,10 +203,6 @@ def test_evaluation_metrics_end_distance_is_d_end_over_d0_in_closed_form():
     import jax
     import jax.numpy as jnp
 
-    import envs
-    from experiments.paper.table1 import evaluation_metrics
-    from htron_jax.rollout import from_action_fn
-
     env = envs.make("htron_goal", backend="c", episode_length=30)
     def constant(v):
         action = env.velocity_to_action(jnp.float32(v), jnp.float32(0.0))
@@ -221,9 +221,6 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
     per-seed file holds every row's counts, and they give the table's rates and intervals."""
     import csv
     from types import SimpleNamespace
-
-    from experiments.paper import table1 as t1
-    from experiments.paper.settings import COMPARED, PLANNERS, SCENARIOS, settings
 
     seeds = tuple(settings(True)["seeds"])
     metrics = {k: np.tile(v[:1], (len(seeds), 1)) for k, v in EPISODES.items()}
@@ -259,8 +256,6 @@ def _fake_sweep(env, method, seeds, sigma=0.25):
 
     import jax
 
-    from experiments.paper.settings import trainer_for
-
     overrides = (("min_replay", 12),) if method == "sac" else ()
     spec = SimpleNamespace(method=method, num_updates=1, algo_overrides=overrides, seeds=tuple(seeds), sigmas=(sigma,))
     trainer = trainer_for(spec, env)
@@ -273,9 +268,6 @@ def _fake_sweep(env, method, seeds, sigma=0.25):
 def test_table1_rows_share_an_evaluation_program_only_where_it_is_the_same_computation():
     """The six paper methods' mean-action rows run one program, their sampled rows one per
     distribution, SAC its own; a row's numbers are the same through a shared program as alone."""
-    import envs
-    from experiments.paper.table1 import LearnedEvaluator
-
     env = envs.make("htron_goal", backend="c", episode_length=12)
     sweeps = {m: _fake_sweep(env, m, (0, 1)) for m in ("ppo", "reinforce", "htron", "sac")}
     shared = LearnedEvaluator(env, 2)

@@ -6,6 +6,7 @@ import math
 
 from experiments.study.rules import (choose_planner_value, choose_reading, planner_violation, r2_hard_terrain,
                                      r3_learnable, r4_gaussian_as_described)
+from experiments.study.tune import choose_learning_rate, lr_grid
 
 
 def planner(name, succ, steps, paper_succ, paper_steps, failed=0, unstable=0):
@@ -74,8 +75,6 @@ def _episodes(lr, seed, goals, returns):
 
 
 def test_tuning_keeps_the_learning_rate_reaching_the_goal_most_often_at_the_end():
-    from experiments.study.tune import choose_learning_rate
-
     # lr 0.1 reaches the goal early only (the rule reads the last 20 episodes); lr 0.01 late.
     early = _episodes(0.1, 0, [1] * 30 + [0] * 20, [50] * 50)
     late = _episodes(0.01, 0, [0] * 40 + [1] * 10, [1] * 50)
@@ -84,8 +83,6 @@ def test_tuning_keeps_the_learning_rate_reaching_the_goal_most_often_at_the_end(
 
 
 def test_tuning_ties_go_to_the_higher_final_return_averaged_over_seeds():
-    from experiments.study.tune import choose_learning_rate
-
     rows = (_episodes(1e-3, 0, [0] * 25, [10] * 25) + _episodes(1e-3, 1, [0] * 25, [30] * 25)
             + _episodes(3e-3, 0, [0] * 25, [15] * 25) + _episodes(3e-3, 1, [0] * 25, [15] * 25))
     best, means = choose_learning_rate(rows)
@@ -93,7 +90,5 @@ def test_tuning_ties_go_to_the_higher_final_return_averaged_over_seeds():
 
 
 def test_tuning_grid_is_a_third_one_and_three_times_each_default():
-    from experiments.study.tune import lr_grid
-
     assert lr_grid("ppo") == [1e-4, 3e-4, 9e-4]
     assert lr_grid("htron") == [float(f"{1e-3 / 3:.4g}"), 1e-3, 3e-3]

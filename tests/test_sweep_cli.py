@@ -16,9 +16,14 @@ import os
 import numpy as np
 import pytest
 
+from envs.config import NavConfig
+from experiments.paper import settings as paper
 from experiments.sweeps import grid as g
 from experiments.sweeps import cli as sweep, programs
-from experiments.sweeps.runner import RunSpec, code_fingerprint, run_sweep
+from experiments.sweeps.many import run_commands
+from experiments.sweeps.process import xla_flags
+from experiments.sweeps.runner import RunSpec, SweepStopped, code_fingerprint, run_sweep
+from htron_jax.train import make_config
 
 ARGV = ["--methods", "htron", "--scenarios", "goal", "--preset", "literal", "--seeds", "0-1", "--sigmas", "0.25",
         "--algo", "learning_rate=1e-3,1e-2", "hidden_sizes=8",
@@ -46,9 +51,6 @@ def test_seed_ranges_and_lists():
 
 
 def test_values_parse_to_the_field_types():
-    from envs.config import NavConfig
-    from htron_jax.train import make_config
-
     env, algo = g.field_types(NavConfig), g.field_types(make_config("htron"))
     axes = dict(g.parse_assignments(
         ["goal_xy=8,4;0,0", "start_xy=-10,-5/None", "start_yaw=0,None", "end_at_goal=true,no",
@@ -83,8 +85,6 @@ def test_float_axes_are_vmapped_and_static_axes_make_cells():
 def test_the_default_preset_is_the_reproductions_with_both_halves():
     """With no --preset a sweep trains exactly what `make reproduce-fig2` trains (same spec, same
     checkpoint key): the calibrated env options and each method's tuned learning rate."""
-    from experiments.paper import settings as paper
-
     grid = sweep.parse_grid(sweep.parser().parse_args([]))
     assert grid.preset == paper.DEFAULT_PRESET == "calibrated"
     for cell in cells_of(["--methods", *paper.COMPARED, "--scenarios", *paper.SCENARIOS]):
@@ -123,8 +123,6 @@ def test_cells_differing_only_in_method_and_static_algo_values_share_one_program
 def test_a_spec_without_float_grid_keeps_its_checkpoint_key(monkeypatch):
     """A spec without float_grid keeps the key (and checkpoint) of the formula without it; the
     key names the XLA flags, which change the numbers, so a run never resumes under others."""
-    from experiments.sweeps.process import xla_flags
-
     spec = RunSpec("htron", "goal", seeds=(0, 1), num_updates=30)
     old = {"method": "htron", "scenario": "goal", "seeds": [0, 1], "sigmas": [0.25], "num_updates": 30,
            "chunk_updates": 10, "env_overrides": {"backend": "c"}, "algo_overrides": {}, "code": code_fingerprint(),
@@ -230,8 +228,6 @@ def test_vmapped_learning_rates_equal_each_run_alone(shared):
 def test_resume_after_a_stop_is_identical_and_keeps_the_total_wall_time(tmp_path, shared):
     from flax import serialization
 
-    from experiments.sweeps.runner import SweepStopped
-
     spec, uninterrupted, _ = shared
     with pytest.raises(SweepStopped):
         run_sweep(spec, checkpoint_dir=str(tmp_path), stop_after_chunks=1)
@@ -302,8 +298,6 @@ def test_commands_trained_together_write_what_each_writes_alone(tmp_path, shared
     """experiments.sweeps.many: ARGV (htron) and the same grid for Reinforce share one joint
     program; ARGV's folder holds exactly the fixture's (alone) numbers, and both manifests name
     the shared run."""
-    from experiments.sweeps.many import run_commands
-
     spec, result, _ = shared
     a, b = [*ARGV, "--out", str(tmp_path / "a")], [*ARGV, "--methods", "reinforce", "--out", str(tmp_path / "b")]
     outs = run_commands([a, b], str(tmp_path / "ckpt"), jobs=1)

@@ -9,6 +9,7 @@ from PIL import Image
 
 import envs
 from envs import terrain
+from envs.layout import level_ground_mask
 
 
 def test_procedural_terrain_is_seeded_and_bounded():
@@ -103,8 +104,6 @@ def test_degenerate_layouts_are_rejected():
 
 
 def test_level_ground_mask_matches_a_ramp():
-    from envs.layout import level_ground_mask
-
     x = np.linspace(-20, 20, 81)  # 0.5 m cells
     heights = np.repeat(np.clip(np.tan(np.radians(30)) * (x - 5.0), 0, None)[None, :], 81, axis=0)
     mask = level_ground_mask(heights, 20.0, max_slope_deg=12.0, radius_m=1.5)
@@ -120,8 +119,6 @@ def test_random_layouts_on_the_terrain_scenario_stand_on_level_ground():
     import jax.numpy as jnp
 
     env = envs.make("htron_terrain", backend="c", randomize_start_goal=True, episode_length=20)
-    from envs.layout import level_ground_mask
-
     level = level_ground_mask(np.asarray(env.heights), env.hfield.half_x, 20.0, 1.0)
     assert 0.02 < level.mean() < 0.98  # the scene has both level and steep ground
     keys = jax.random.split(jax.random.PRNGKey(0), 16)

@@ -14,8 +14,10 @@ import pytest
 from scipy import stats
 
 from experiments.common.stats import holm, resolvable_difference, welch_diff_ci95
+from experiments.study.protocol import READINGS
 from experiments.verdict import cells as c
 from experiments.verdict import readout
+from experiments.verdict.__main__ import main, parse_args
 
 
 def test_welch_interval_matches_scipy_and_resolution_is_the_t_based_power_rule():
@@ -68,7 +70,6 @@ def test_the_cells_follow_amendment_8_on_the_committed_selection():
     with open(c.SELECTION) as f:
         selection = json.load(f)
     cells = {cell.name: cell for cell in c.make_cells(False, selection)}
-    from experiments.study.protocol import READINGS
 
     others = c.other_readings(selection, [r[0] for r in READINGS])
     assert list(cells) == ["fig2/goal", "fig2/obstacles", "fig2/terrain", *(f"reading/{r}" for r in others), "budget"]
@@ -157,8 +158,6 @@ def test_prefix_check_finds_identical_prefixes_and_reports_a_difference():
 
 
 def test_cli_help_and_bad_jobs():
-    from experiments.verdict.__main__ import parse_args
-
     with pytest.raises(SystemExit) as e:
         parse_args(["--jobs", "0"])
     assert e.value.code == 2
@@ -167,8 +166,6 @@ def test_cli_help_and_bad_jobs():
 
 def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
     import shutil
-
-    from experiments.verdict.__main__ import main
 
     for name in ("per_seed.csv", "manifest.json"):
         shutil.copy(os.path.join("results", "verdict", name), tmp_path / name)

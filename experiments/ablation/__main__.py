@@ -13,14 +13,19 @@ readout_manifest.json (curves.png needs the per-episode runs and is left as it i
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli, output_folder
-from experiments.common.provenance import refuse_dirty_tree
+from experiments.ablation import cells as c
+from experiments.ablation import readout
+from experiments.common.backend import DEFAULT_BACKEND, on_backend
+from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
+                                           refuse_dirty_tree)
+from experiments.common.reproduced import report
+from experiments.paper.settings import checkpoint_dir
+from experiments.sweeps.programs import run_joint_programs
 
 TITLE = ("ABLATION, not the paper's method (protocol amendment 9): HTRON and Reinforce on the calibrated goal scene,\n"
          "paper variant vs per-episode return normalisation vs 10 episodes per update, equal total episodes")
@@ -32,10 +37,6 @@ parse_args = experiment_cli("python -m experiments.ablation", __doc__, "ablation
 
 
 def readout_only(folder):
-    from experiments.ablation import readout
-    from experiments.common.cli import write_readout_manifest
-    from experiments.common.provenance import atomic_write_csv, atomic_write_text
-
     t0 = time.time()
     rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
     table = readout.summary(rows)
@@ -52,20 +53,14 @@ def main(argv=None):
     refuse_dirty_tree(args.allow_dirty, output_folder(args, "ablation"))
     if args.readout_only:
         return readout_only(output_folder(args, "ablation"))
-    from experiments.ablation import cells as c, readout
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
-    from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.programs import run_joint_programs
-
     t0 = time.time()
     size = c.QUICK if args.quick else c.FULL
-    from experiments.common.backend import DEFAULT_BACKEND, on_backend
-
     programs = {name: [c.Run(r.method, r.variant, on_backend(r.spec, args.backend)) for r in runs]
                 for name, runs in c.make_programs(args.quick).items()}
     folder = output_folder(args, "ablation")
+    engine = []  # how its programs ran, for the manifest
     results = run_joint_programs({name: [run.spec for run in runs] for name, runs in programs.items()},
-                                 checkpoint_dir(), args.jobs)
+                                 checkpoint_dir(), args.jobs, engine_fn=engine.append)
     runs = [run for name in programs for run in programs[name]]
     flat = [r for name in programs for r in results[name]]
 
@@ -93,7 +88,7 @@ def main(argv=None):
                           "num_updates": run.spec.num_updates, "algo_overrides": dict(run.spec.algo_overrides),
                           "env_overrides": dict(run.spec.env_overrides)}
                          for name in programs for run in programs[name]]},
-        seeds=size["seeds"], wall_time_s=time.time() - t0, reference_check=check,
+        seeds=size["seeds"], wall_time_s=time.time() - t0, engine=engine, reference_check=check,
         train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in results.items()},
         resumed_updates={name: r[0].resumed_from for name, r in results.items()},
         outputs=["per_seed.csv", "summary.csv", "summary.md", "curves.png"]))
@@ -101,8 +96,6 @@ def main(argv=None):
     if check["identical"] is False:
         print(f"WARNING: the paper variant differs from {check['path']}: {check}", file=sys.stderr)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s", file=sys.stderr)
-    from experiments.common.reproduced import report
-
     report(folder)
 
 

@@ -16,8 +16,9 @@ import os
 import numpy as np
 
 from experiments.ablation.cells import REFERENCE
+from experiments.common.provenance import atomic_savefig
 from experiments.common.rows import BOOL, load_rows
-from experiments.common.stats import ALPHA, holm, mean_ci95, welch_diff_ci95
+from experiments.common.stats import ALPHA, holm, mean_ci95, smooth, welch_diff_ci95
 from experiments.sweeps.runner import per_episode
 
 METRICS = (("final_return", "return"), ("goal_fraction", "goal rate"))
@@ -150,9 +151,6 @@ def plot(runs, results, last: int, path, title: str):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
-    from experiments.common.stats import smooth
 
     methods = list(dict.fromkeys(run.method for run in runs))
     fig, axes = plt.subplots(len(methods), 2, figsize=(12, 3.6 * len(methods)), squeeze=False)

@@ -41,10 +41,17 @@ import time
 
 import numpy as np
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+import envs
+from experiments.bench.engines_equivalence import (MARGINS, PLANNER_RATES, curve_equivalence, engine_pairs,
+                                                  planner_equivalence, verdict_of)
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_json, device_description, manifest,
+                                           refuse_dirty_tree)
 from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, smooth, wilson_ci95
+from experiments.paper.settings import FULL, SCENARIOS, checkpoint_dir, run_spec, sigma_for
+from experiments.paper.table1 import evaluate_planners, rate_cells, table_row
+from experiments.sweeps.joint import joint_task
 from experiments.sweeps.runner import per_episode
+from experiments.sweeps.thread_pool import run_in_threads
 
 BACKENDS = ("c", "mjx")
 CURVE_METHODS = ("ppo", "htron")
@@ -71,8 +78,6 @@ def parse_args(argv=None):
 
 def sizes_of(quick):
     """Run sizes: Table 1's and Fig. 2's (settings.FULL; updates None: run_spec's own), or QUICK."""
-    from experiments.paper.settings import FULL, SCENARIOS
-
     if quick:
         return QUICK
     return dict(scenarios=SCENARIOS, seeds=FULL["seeds"], episodes_per_seed=FULL["eval_episodes_per_seed"],
@@ -91,8 +96,6 @@ def inside(value, low, high):
 def planner_agreement(rows, metrics=("success_rate", "reached_goal")):
     """Per (scenario, planner) with both backends: C's rate and 95 % interval, MJX's rate, and
     whether MJX's lies inside C's, per metric; `agrees` when every metric's does."""
-    from experiments.bench.engines_equivalence import engine_pairs
-
     out = []
     for scenario, method, c, mjx in engine_pairs(rows):
         row = dict(scenario=scenario, method=method)
@@ -154,9 +157,6 @@ def curve_agreement(summaries):
 def planner_rows(sizes):
     """Table 1's planner rows on each backend, plus the goal-reached rate and the mean episode
     length; `eval_wall_s` is both planners' evaluation on that env, compiles included."""
-    import envs
-    from experiments.paper.table1 import evaluate_planners, rate_cells, table_row
-
     rows = []
     for scenario in sizes["scenarios"]:
         for backend in BACKENDS:
@@ -190,8 +190,6 @@ def with_backend(spec, backend):
 
 def curve_specs(backend, sizes):
     """Fig. 2's calibrated goal specs of CURVE_METHODS on `backend` (quick: fewer seeds and updates)."""
-    from experiments.paper.settings import run_spec, sigma_for
-
     specs = []
     for method in CURVE_METHODS:
         spec = with_backend(run_spec(method, CURVE_SCENARIO, sigma_for(method, "fig2"), False, PRESET), backend)
@@ -204,10 +202,6 @@ def curve_specs(backend, sizes):
 
 def train_curves(sizes):
     """{backend: [SweepResult per CURVE_METHODS]}: one joint program per backend, one at a time."""
-    from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.joint import joint_task
-    from experiments.sweeps.thread_pool import run_in_threads
-
     groups = {b: curve_specs(b, sizes) for b in BACKENDS}
     tasks = [joint_task(f"{CURVE_SCENARIO}/{b}", specs, checkpoint_dir(), len(specs[0].seeds) * len(specs))
              for b, specs in groups.items()]
@@ -231,8 +225,6 @@ def curve_results(trained):
 # ---------------------------------------------------------------- output
 
 def print_report(planner_verdicts, curve_verdicts):
-    from experiments.bench.engines_equivalence import PLANNER_RATES
-
     print("\nplanners, MJX minus C in percentage points [90 % Newcombe interval]; margin +-5 points:")
     for v in planner_verdicts:
         cells = " | ".join(f"{k} {v[f'{k}_mjx_minus_c_pp']:+.1f} [{v[f'{k}_ci90_pp'][0]:+.1f}, {v[f'{k}_ci90_pp'][1]:+.1f}] "
@@ -250,9 +242,6 @@ def print_report(planner_verdicts, curve_verdicts):
 
 def equivalence_readouts(done, episodes_per_seed):
     """engines.json's equivalence sections from its planner rows and curve summaries."""
-    from experiments.bench.engines_equivalence import MARGINS, PLANNER_RATES, curve_equivalence, planner_equivalence
-    from experiments.bench.engines_equivalence import verdict_of
-
     planners = planner_equivalence(done["planner_rows"], episodes_per_seed)
     for row in planners:
         row["verdict"] = verdict_of(row, PLANNER_RATES)
@@ -270,8 +259,7 @@ def readout_only(path):
     committed `path` from its own numbers; the run's record stays, the read-out's is added."""
     import json
 
-    from experiments.bench.engines_plot import plot
-    from experiments.common.provenance import atomic_write_json, device_description, manifest
+    from experiments.bench.engines_plot import plot  # matplotlib: only when a plot is drawn (see main)
 
     t0 = time.perf_counter()
     with open(path) as f:
@@ -294,12 +282,11 @@ def readout_only(path):
 
 
 def main(argv=None):
-    args = parse_args(argv)  # before the imports below (jax, matplotlib): --help stays instant
+    args = parse_args(argv)  # before engines_plot's import (matplotlib, kept lazy): --help stays quick
     refuse_dirty_tree(args.allow_dirty, args.out)
     if args.readout_only:
         return readout_only(os.path.join(args.out, "engines.json"))
     from experiments.bench.engines_plot import plot
-    from experiments.common.provenance import atomic_write_json, manifest
 
     sizes = sizes_of(args.quick)
     t0 = time.perf_counter()

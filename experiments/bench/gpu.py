@@ -16,13 +16,18 @@ Every call ends in `block_until_ready`. On a machine whose JAX has no accelerato
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
-
 import argparse
 import statistics
 import sys
 import time
+
+import envs
+from experiments.bench.kernels import actions
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
+from experiments.paper import settings as paper  # its method tables: read at each access
+from experiments.paper.settings import run_spec, sigma_for
+from experiments.sweeps.joint import check_joint, joint_program
+from experiments.sweeps.schedule import episodes_per_update
 
 NUM_ENVS = (1024, 2048, 4096, 8192, 16384)
 SCENARIOS = ("goal", "obstacles", "terrain")
@@ -62,9 +67,6 @@ def env_rate(scenario: str, num_envs: int, steps: int, repeats: int) -> dict:
     import jax
     import jax.numpy as jnp
 
-    import envs
-    from experiments.bench.kernels import actions
-
     env = envs.make(f"htron_{scenario}", preset="calibrated", backend="mjx")
     keys = jax.random.split(jax.random.PRNGKey(0), num_envs)
     act = jnp.asarray(actions(num_envs))
@@ -86,20 +88,16 @@ def fig2_program(scenario: str, updates: int, seeds: int) -> dict:
 
     import jax
 
-    from experiments.paper.settings import METHODS, run_spec, sigma_for
-    from experiments.sweeps.joint import check_joint, joint_program
-    from htron_jax.train import make_config
-
     specs = [dataclasses.replace(run_spec(m, scenario, sigma_for(m, "fig2"), False, "calibrated", backend="mjx"),
-                                 seeds=tuple(range(seeds))) for m in METHODS]
+                                 seeds=tuple(range(seeds))) for m in paper.METHODS]
     t0 = time.perf_counter()
     program, steps = joint_program(tuple(check_joint(specs)))
     build_s = time.perf_counter() - t0
     first_s, (state, _) = timed(lambda: jax.block_until_ready(program.chunk(program.state, updates)))
     steady_s, _ = timed(lambda: jax.block_until_ready(program.chunk(state, updates)))
     per_update = steady_s / updates
-    episodes = sum(len(s.runs()) * make_config(s.method, **dict(s.algo_overrides)).episodes_per_update for s in specs)
-    return {"scenario": scenario, "methods": list(METHODS), "seeds": seeds, "updates_per_chunk": updates,
+    episodes = episodes_per_update(specs)
+    return {"scenario": scenario, "methods": list(paper.METHODS), "seeds": seeds, "updates_per_chunk": updates,
             "build_s": round(build_s, 2), "first_chunk_s": round(first_s, 2), "steady_chunk_s": round(steady_s, 3),
             "compile_s": round(max(first_s - steady_s, 0.0), 2), "s_per_update": round(per_update, 4),
             "env_steps_per_s": round(sum(steps) / per_update, 1),
@@ -117,8 +115,6 @@ def main(argv=None):
               "(docs/reproducing.md, 'On a GPU').")
         return 0
     refuse_dirty_tree(args.allow_dirty, args.out)
-    from experiments.common.provenance import atomic_write_json, manifest
-
     t0 = time.perf_counter()
     env = []
     for scenario in args.scenarios:

@@ -20,7 +20,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import jax
 
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
+from experiments.sweeps.joint import check_joint, joint_program
+from experiments.sweeps.runner import RunSpec, sweep_program
 
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 
@@ -56,10 +58,6 @@ def in_threads(programs, states, updates, jobs):
 
 
 def main(argv=None):
-    from experiments.sweeps.joint import check_joint, joint_program
-    from experiments.common.provenance import atomic_write_json, manifest
-    from experiments.sweeps.runner import RunSpec, sweep_program
-
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenarios", default="goal,obstacles")
     p.add_argument("--updates", type=int, default=10, help="policy updates per timed call")

@@ -18,6 +18,9 @@ import os
 import statistics
 import time
 
+# numpy, JAX and envs are imported inside the functions, not here: the parent of `make bench-env`
+# (env.py) imports this module, and JAX runs in the workers only (the parent must not hold a GPU).
+
 CHUNK = 128  # MJX batches above this run as lax.map over chunks of CHUNK vmapped envs
 SUBSTEPS = 5  # == envs.robot.SUBSTEPS (checked in the worker)
 MIN_STEPS, MAX_STEPS = 2, 40000

@@ -27,8 +27,11 @@ import sys
 import tempfile
 import time
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+import envs
+from envs import lidar
+from envs.geometry import quat_to_mat
+from envs.rewards import reward_terms
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 
 def _cpu_s():
@@ -66,9 +69,6 @@ def kernels(env, lidar_module):
     """name -> f(state) for one env (vmapped by the caller): the pieces of `env.step`."""
     import jax.numpy as jnp
     import numpy as np
-
-    from envs.geometry import quat_to_mat
-    from envs.rewards import reward_terms
 
     cfg = env.config
     hx, hy = env.hfield.half_x, env.hfield.half_y
@@ -143,9 +143,6 @@ def main(argv=None):
     import jax
     import jax.numpy as jnp
 
-    import envs
-    from envs import lidar
-
     env = envs.make("htron_obstacles", preset="calibrated", backend="c")
     states = rollout_states(env, args.batch, 20)
     action = jnp.tile(jnp.array([[0.4, 0.2]], jnp.float32), (args.batch, 1))
@@ -200,7 +197,6 @@ def main(argv=None):
                     "min_cpu_us": round(1e6 * min(cpus[k]) / per, 2)}
         print(f"{k:48s} {table[k]['wall_us']:9.1f} {table[k]['cpu_us']:9.1f} {table[k]['min_cpu_us']:10.1f}")
     sys.stdout.flush()
-    from experiments.common.provenance import atomic_write_json, manifest
 
     atomic_write_json(args.out, manifest(
         config={"batch": args.batch, "repeats": args.repeats, "inner": args.inner, "baseline_rev": args.baseline_rev,

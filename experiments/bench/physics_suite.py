@@ -15,6 +15,7 @@ import jax
 import numpy as np
 
 import envs
+from envs import robot
 from experiments.bench import physics_checks as pc
 from experiments.bench.physics_model import Candidate, applied, reference_of
 
@@ -186,6 +187,4 @@ def measure_paper(candidate: Candidate, folder, backend="c"):
 
 
 def robot_rest_z():
-    from envs import robot
-
     return robot.WHEEL_RADIUS + robot.CHASSIS_Z

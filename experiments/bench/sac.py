@@ -18,8 +18,6 @@ Writes results/bench/sac.json (atomically) with the run's provenance.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import dataclasses
 import functools
@@ -31,7 +29,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from envs.brax_training import wrap_fresh_layouts
+from experiments.brax_ppo.train import has_random_layouts
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
+from experiments.common.stats import mean_ci95, welch_diff_ci95
+from experiments.paper.settings import run_spec
+from experiments.sweeps.runner import build
+from htron_jax.sac import gradient_steps_per_update
+from htron_jax.train import evaluate_action_fn
 
 SMOKE = dict(seeds=(0, 1), episodes=4, eval_every=2, eval_episodes=2, episode_length=32,
              algo=(("batch_size", 32), ("hidden_sizes", (32, 32)), ("min_replay", 32)))
@@ -66,8 +71,6 @@ def parse_args(argv=None):
 def spec_of(args):
     """The engine's RunSpec of our SAC: the figures' spec (experiments.paper.settings.run_spec)
     at this bench's seeds, budget and (with --smoke) sizes."""
-    from experiments.paper.settings import run_spec
-
     spec = run_spec("sac", args.scenario, 0.25, quick=False, preset=args.preset)
     env = spec.env_overrides + ((("episode_length", args.episode_length),) if args.episode_length else ())
     return dataclasses.replace(spec, seeds=tuple(args.seeds), num_updates=args.episodes, chunk_updates=args.eval_every,
@@ -76,8 +79,6 @@ def spec_of(args):
 
 def make_scorer(env, action_bound, args, episode_length):
     """score(apply, params, rng) -> metrics [eval_episodes] of the action apply(params, obs)."""
-    from htron_jax.train import evaluate_action_fn
-
     def score(apply, params, rng):
         return evaluate_action_fn(env, lambda obs: apply(params, obs), rng, args.eval_episodes, episode_length,
                                   action_bound)
@@ -95,9 +96,6 @@ def summary_of(metrics):
 
 
 def run_ours(args, spec):
-    from experiments.sweeps.runner import build
-    from htron_jax.sac import gradient_steps_per_update
-
     env, config, trainer = build(spec)
     length = trainer.episode_length
     rngs = jnp.stack([jax.random.PRNGKey(s) for s in spec.seeds])
@@ -133,9 +131,6 @@ def run_brax(args, env, config, episode_length):
     from brax.training.agents.sac import checkpoint as brax_checkpoint
     from brax.training.agents.sac import networks as sac_networks
     from brax.training.agents.sac import train as brax_sac
-
-    from envs.brax_training import wrap_fresh_layouts
-    from experiments.brax_ppo.train import has_random_layouts
 
     factory = functools.partial(sac_networks.make_sac_networks, hidden_layer_sizes=tuple(config.hidden_sizes))
     updates_per_step = config.grad_steps_per_env_step * BRAX_NUM_ENVS
@@ -182,8 +177,6 @@ def run_brax(args, env, config, episode_length):
 
 def compare(ours, brax):
     """At each of our points inside Brax's range: both curves' means and the Welch difference."""
-    from experiments.common.stats import mean_ci95, welch_diff_ci95
-
     steps = np.array([p["env_steps"] for p in brax])
     rows = []
     for p in ours:
@@ -205,8 +198,6 @@ def compare(ours, brax):
 
 
 def main(argv=None):
-    from experiments.common.provenance import atomic_write_json, manifest
-
     args = parse_args(argv)
     refuse_dirty_tree(args.allow_dirty, args.out)
     t0 = time.time()

@@ -20,8 +20,6 @@ Writes `results/brax_ppo/<env>/`: progress.csv (one row per Brax evaluation), fi
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import ast
 import csv
@@ -35,7 +33,12 @@ import numpy as np
 
 import envs
 from envs.brax_training import wrap_fresh_layouts
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.backend import backend_folder
+from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_savefig, atomic_write_json,
+                                           atomic_write_text, manifest, refuse_dirty_tree)
+from htron_jax.rollout import reset_episodes
+from htron_jax.train import evaluate_action_fn
 
 EVAL_KEYS = ("episode_reward", "episode_success", "episode_reached_goal", "episode_reached_halfway",
              "episode_collisions", "episode_flips", "episode_goal_progress")
@@ -120,8 +123,6 @@ def plot(progress, path, title):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.common.provenance import atomic_savefig
-
     steps = [r["env_steps"] for r in progress]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     a.plot(steps, [r["episode_reward"] for r in progress], "o-", color="tab:orange")
@@ -144,12 +145,7 @@ def plot(progress, path, title):
 def main(argv=None):
     from brax.training.agents.ppo import train as brax_ppo
 
-    from experiments.common.provenance import atomic_write_json, atomic_write_text, manifest
-    from htron_jax.train import evaluate_action_fn
-
     args = parse_args(argv)
-    from experiments.common.backend import backend_folder
-
     out = args.out or backend_folder(os.path.join("results", "brax_ppo", args.env), args.backend)
     refuse_dirty_tree(args.allow_dirty, out)
     env = envs.make(args.env, preset=args.preset, backend=args.backend, **args.overrides)
@@ -177,9 +173,6 @@ def main(argv=None):
     final = {k: np.asarray(v) for k, v in final.items()}
     # where each episode ended (experiments/common/outcomes.py): d0 of the episodes evaluate_action_fn ran, from the
     # reset key collect_episodes splits off (htron_jax.rollout: the same rng, the same layouts)
-    from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
-    from htron_jax.rollout import reset_episodes
-
     d0 = np.asarray(reset_episodes(env, jax.random.split(eval_rng)[0], n_eval).info["d0"])
     final["end_distance_frac"] = end_distance_frac(final["goal_progress"], d0)
     ended = {k: float(v.mean()) for k, v in end_states(final["reached_goal"], final["end_distance_frac"]).items()}

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 
-from experiments.common.provenance import add_allow_dirty_argument
+from experiments.common.backend import DEFAULT_BACKEND, add_backend_argument, backend_folder
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, device_description, manifest
 
 
 def positive_int(text):
@@ -26,8 +28,6 @@ def experiment_parser(prog: str, description: str, target: str, quick_help: str)
     p.add_argument("--jobs", type=positive_int, default=2,
                    help="joint programs run at once (default 2: both cores busy; results do not depend on it)")
     p.add_argument("--out", default=None, help=f"output folder (default results/{target} or results/quick/{target})")
-    from experiments.common.backend import add_backend_argument
-
     add_backend_argument(p)
     return add_allow_dirty_argument(p)
 
@@ -65,10 +65,6 @@ def compile_for_a_smoke_test() -> str:
 def write_readout_manifest(folder, protocol: str, inputs, rows, t0: float, outputs, **config):
     """readout_manifest.json of a --readout-only run: it trained nothing and re-read `inputs`
     (the per-seed rows `rows`, from per_seed.csv; their training run is the folder's manifest.json)."""
-    import time
-
-    from experiments.common.provenance import atomic_write_json, device_description, manifest
-
     atomic_write_json(os.path.join(folder, "readout_manifest.json"), manifest(
         config={"readout_only": True, "trained": "nothing: read from per_seed.csv (its run: manifest.json)",
                 **config, "protocol": protocol, "inputs": list(inputs)},
@@ -78,7 +74,5 @@ def write_readout_manifest(folder, protocol: str, inputs, rows, t0: float, outpu
 
 def output_folder(args, target: str) -> str:
     """--out, else results/[quick/]<target>, under results/[quick/]<backend>/ off the C engine."""
-    from experiments.common.backend import DEFAULT_BACKEND, backend_folder
-
     default = os.path.join("results", *(["quick"] if args.quick else []), target)
     return args.out or backend_folder(default, getattr(args, "backend", DEFAULT_BACKEND))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -22,6 +23,7 @@ import sys
 import tempfile
 import time
 from importlib import metadata
+from typing import Optional
 
 from experiments.common.fingerprint import tree_fingerprint
 from experiments.common.portable_compile import pool_threads
@@ -208,19 +210,39 @@ def _inside_repo(path):
     return real == os.path.realpath(REPO_ROOT) or real.startswith(os.path.realpath(REPO_ROOT) + os.sep)
 
 
-# The code a process runs is the code on disk when it started: a commit made while a long run
-# is going must not be recorded as the commit that made its numbers.
-STARTED_AT = git_state()
-STARTED_CODE = tree_fingerprint(REPO_ROOT)  # the training code's digest, as checkpoint keys use it
+@dataclasses.dataclass(frozen=True)
+class RunStart:
+    """What a process started from: the git state (commit, dirty) and the training code's digest
+    (as checkpoint keys use it) when it started, and whether it was given --allow-dirty. The
+    commit a manifest records must be the one checked out when the process started: a commit made
+    while a long run is going must not be recorded as the commit that made its numbers."""
+
+    git: tuple  # git_state(): (commit, dirty), (None, None) without git
+    code: str  # tree_fingerprint(REPO_ROOT)
+    allow_dirty: bool = False  # every manifest then says `allow_dirty: true`, so an index of results can flag them
+
+    @classmethod
+    def now(cls, allow_dirty: bool = False) -> "RunStart":
+        return cls(git_state(), tree_fingerprint(REPO_ROOT), bool(allow_dirty))
 
 
-# How this process's training programs ran, one record per batch of programs (the engine, its
-# resources, each task's worker): experiments/sweeps/cluster.py appends, every manifest carries them.
-ENGINE_RUNS: list = []
+# The one process-wide start record (process_start). Not computed at import: every entry point's
+# main() calls refuse_dirty_tree right after parsing its arguments, before any work
+# (tests/test_dirty_tree.py checks it), and that call records it; a process that never calls it
+# (a test, a notebook) records it at its first manifest. A record made explicitly
+# (RunStart.now()) can be passed to manifest(start=...) instead.
+_START: Optional[RunStart] = None
 
-# Whether this process was started with --allow-dirty (refuse_dirty_tree sets it): every manifest
-# it writes then says `allow_dirty: true`, so an index of results can flag them.
-ALLOW_DIRTY = False
+
+def process_start(allow_dirty: Optional[bool] = None) -> RunStart:
+    """This process's RunStart, made on the first call; `allow_dirty` (when not None) replaces its
+    flag (each entry point's own --allow-dirty), the git state and code stay the first call's."""
+    global _START
+    if _START is None:
+        _START = RunStart.now(bool(allow_dirty))
+    elif allow_dirty is not None and _START.allow_dirty != bool(allow_dirty):
+        _START = dataclasses.replace(_START, allow_dirty=bool(allow_dirty))
+    return _START
 
 
 def add_allow_dirty_argument(parser):
@@ -245,15 +267,15 @@ def writes_results(path: str) -> bool:
 def refuse_dirty_tree(allow_dirty: bool, *outputs: str):
     """Exit with status 2 (a message, no traceback) before any work when one of `outputs` lies under
     results/ (writes_results) and the tree has uncommitted code: a committed number must come from a
-    commit. --allow-dirty overrides it and is recorded in every manifest (ALLOW_DIRTY). Output
-    elsewhere (a test's tmp folder, results/quick/) is never refused. Call it after validating the
-    arguments (a bad value keeps its own message)."""
-    global ALLOW_DIRTY
-    ALLOW_DIRTY = bool(allow_dirty)
+    commit. --allow-dirty overrides it and is recorded in every manifest. Output elsewhere (a test's
+    tmp folder, results/quick/) is never refused. Call it after validating the arguments (a bad value
+    keeps its own message), before any work: it records the process's start (process_start), which it
+    returns."""
+    start = process_start(allow_dirty)
     where = [portable(o) for o in outputs if writes_results(o)]
     files = dirty_files() if where and not allow_dirty else None
     if not files:
-        return
+        return start
     listing = "".join(f"\n  {f}" for f in files[:40])
     listing += f"\n  ... and {len(files) - 40} more" if len(files) > 40 else ""
     print(f"refusing to write {', '.join(where)}: uncommitted code in the tree (a result must "
@@ -262,11 +284,14 @@ def refuse_dirty_tree(allow_dirty: bool, *outputs: str):
     raise SystemExit(2)
 
 
-def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
+def manifest(config: dict, seeds, wall_time_s: float, device=None, engine=(), start: Optional[RunStart] = None,
+             **extra):
     """What a reader needs to trace a number back to the command that made it. The commit is
-    the one checked out when this process started (see STARTED_AT); if HEAD moved while it ran,
-    the manifest says so in `git_commit_at_write`."""
-    state, now = STARTED_AT, git_state()
+    the one checked out when the process started (`start`, default process_start()); if HEAD moved
+    while it ran, the manifest says so in `git_commit_at_write`. `engine`: the records of how its
+    training programs ran (experiments.sweeps.cluster.run_programs' engine_fn), when it trained any."""
+    start = process_start() if start is None else start
+    state, now = start.git, git_state()
     if now != state:
         extra = {"git_commit_at_write": git_commit(now), **extra}
     cwd = os.getcwd()
@@ -275,8 +300,8 @@ def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
         "cwd": os.path.relpath(cwd, REPO_ROOT) if _inside_repo(cwd) else OUTSIDE,
         "git_commit": git_commit(state),
         "git_dirty": state[1],
-        "training_code": STARTED_CODE,
-        **({"allow_dirty": True} if ALLOW_DIRTY else {}),  # started with --allow-dirty
+        "training_code": start.code,
+        **({"allow_dirty": True} if start.allow_dirty else {}),  # started with --allow-dirty
         "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "config": config,
         "seeds": list(seeds),
@@ -285,6 +310,6 @@ def manifest(config: dict, seeds, wall_time_s: float, device=None, **extra):
         "wall_time_s": round(wall_time_s, 2),
         # XLA's flags can change what a program computes (README, Tests): recorded when set
         **({"xla_flags": os.environ["XLA_FLAGS"]} if os.environ.get("XLA_FLAGS") else {}),
-        **({"engine": list(ENGINE_RUNS)} if ENGINE_RUNS else {}),
+        **({"engine": list(engine)} if engine else {}),
         **extra,
     })

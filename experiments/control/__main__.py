@@ -7,8 +7,13 @@ import os
 import sys
 import time
 
+import envs
 from experiments import control as protocol
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_csv, atomic_write_json, manifest,
+                                           refuse_dirty_tree)
+from experiments.common.reproduced import report
+from experiments.control.summary import cell_rows, plot, seed_rows
+from experiments.control.train import train_grid
 
 QUICK = dict(seeds=(0, 1, 2, 3), num_updates=40, chunk_updates=20, sigmas=(0.25,), deltas=(1.0, 20.0))
 
@@ -31,11 +36,6 @@ def parse_args(argv=None):
 def main(argv=None):
     args = parse_args(argv)
     from tqdm import tqdm
-
-    import envs
-    from experiments.control.summary import cell_rows, plot, seed_rows
-    from experiments.control.train import train_grid
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
 
     settings = QUICK if args.quick else dict(seeds=protocol.SEEDS, num_updates=protocol.NUM_UPDATES,
                                             chunk_updates=protocol.CHUNK_UPDATES, sigmas=protocol.SIGMAS,
@@ -79,8 +79,6 @@ def main(argv=None):
               f"[{c['ever_global_lo']:.2f}, {c['ever_global_hi']:.2f}]  last20_global={c['last_global_rate']:.2f} "
               f"[{c['last_global_rate_lo']:.2f}, {c['last_global_rate_hi']:.2f}]  ever_local={c['ever_local']:.2f}  "
               f"last20_local={c['last_local_rate']:.2f}")
-    from experiments.common.reproduced import report
-
     report(folder)
 
 

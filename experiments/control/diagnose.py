@@ -18,7 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+import envs
+from experiments import control as protocol
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_csv, atomic_write_json, manifest,
+                                           refuse_dirty_tree)
+from htron_jax import make_config, make_trainer
 
 VARIANTS = (  # (label, method, config overrides)
     ("htron (protocol)", "htron", {}),
@@ -32,8 +36,6 @@ START, SIGMA, DELTA = 2.0, 0.25, 20.0
 
 
 def diagnose(env, method, overrides, seeds, num_updates):
-    from htron_jax import make_config, make_trainer
-
     trainer = make_trainer(env, make_config(method, num_updates=num_updates, action_bound=DELTA, **overrides))
 
     def one(rng):
@@ -54,10 +56,6 @@ def main(argv=None):
     p.add_argument("--out", default=os.path.join("results", "control", "diagnosis"))
     args = add_allow_dirty_argument(p).parse_args(argv)
     refuse_dirty_tree(args.allow_dirty, args.out)
-    import envs
-    from experiments import control as protocol
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
-
     env = envs.make("pathological_mountain_car", action_bound=DELTA, start_low=START, start_high=START)
     t0, rows = time.time(), []
     for label, method, overrides in VARIANTS:

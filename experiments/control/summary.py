@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments.common.provenance import atomic_savefig
 from experiments.common.stats import wilson_ci95
 from htron_jax import registry
 
@@ -61,8 +62,6 @@ def plot(cells, title, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
     styles = {m: (registry.get(m).color, line) for m, line in zip(("htron", "reinforce"), ("-", "--"))}

@@ -9,9 +9,16 @@ import os
 import sys
 import time
 
+import envs
 from experiments import mechanism as protocol
+from experiments.common.backend import add_backend_argument
 from experiments.common.cli import output_folder
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_csv, atomic_write_json, manifest,
+                                           refuse_dirty_tree)
+from experiments.common.reproduced import report
+from experiments.mechanism.measure import initial_groups, measure
+from experiments.mechanism.summary import group_rows, plot
+from experiments.paper.table1 import eval_key
 
 # A smoke test: every scenario, 2 inits x 8 episodes of 50 steps per head and sigma.
 QUICK = dict(init_seeds=(0, 1), episodes=16, episode_length=50)
@@ -31,8 +38,6 @@ def parse_args(argv=None):
                         f"(default {protocol.EPISODES}; {QUICK['episodes']} with --quick)")
     p.add_argument("--out", default=None,
                    help="output folder (default results/mechanism, or results/quick/mechanism with --quick)")
-    from experiments.common.backend import add_backend_argument
-
     args = add_allow_dirty_argument(add_backend_argument(p)).parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -41,12 +46,6 @@ def parse_args(argv=None):
 
 def main(argv=None):
     args = parse_args(argv)
-    import envs
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
-    from experiments.mechanism.measure import initial_groups, measure
-    from experiments.mechanism.summary import group_rows, plot
-    from experiments.paper.table1 import eval_key
-
     seeds = QUICK["init_seeds"] if args.quick else protocol.INIT_SEEDS
     episodes = args.episodes or (QUICK["episodes"] if args.quick else protocol.EPISODES)
     per_seed = math.ceil(episodes / len(seeds))
@@ -104,8 +103,6 @@ def main(argv=None):
               f"[{r['reached_halfway_lo']:.3f}, {r['reached_halfway_hi']:.3f}]  goal={r['reached_goal']:.3f} "
               f"[{r['reached_goal_lo']:.3f}, {r['reached_goal_hi']:.3f}]  at_bound lin={r['at_bound_linear']:.3f} "
               f"ang={r['at_bound_angular']:.3f}")
-    from experiments.common.reproduced import report
-
     report(folder, manifest="mechanism.json")
 
 

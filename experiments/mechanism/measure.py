@@ -13,6 +13,8 @@ import jax.numpy as jnp
 
 from experiments.paper.settings import ALGO_PRESETS
 from experiments.paper.table1 import per_seed
+from htron_jax import make_config, make_trainer
+from htron_jax.rollout import episode_metrics, reset_episodes, run_episodes_together
 
 COORDINATES = ("linear", "angular")  # the action's coordinates in the HTRON envs: (v, omega)
 
@@ -36,8 +38,6 @@ def bound_counts(action, valid, bound):
 def initial_groups(env, sigmas, heads, preset):
     """[(head, method, sigma, trainer)]: one group of episodes per head and sigma, each trainer
     built from its method's preset config, exactly as a training sweep builds it."""
-    from htron_jax import make_config, make_trainer
-
     groups = []
     for head, method in heads.items():
         trainer = make_trainer(env, make_config(method, **ALGO_PRESETS[preset].get(method, {})))
@@ -58,8 +58,6 @@ def initial_states(groups, seeds):
 def measure(env, groups, seeds, episodes_per_seed):
     """{read-out: array [seeds, groups, episodes (, coordinate)]} of `episodes_per_seed` episodes
     per init seed and group; every group of a seed runs on the same resets and step keys."""
-    from htron_jax.rollout import episode_metrics, reset_episodes, run_episodes_together
-
     trainers = [g[3] for g in groups]
     lengths = {t.episode_length for t in trainers}
     if len(lengths) != 1:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments.common.provenance import atomic_savefig
 from experiments.common.stats import mean_ci95, wilson_ci95
 from experiments.mechanism.measure import COORDINATES
 
@@ -93,8 +94,6 @@ def plot(rows, fractions, title, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
 
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     fig, axes = plt.subplots(2, len(scenarios), figsize=(5.2 * len(scenarios), 8.5), squeeze=False)

@@ -15,12 +15,13 @@ experiments/common/stats.py.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import sys
 
+from experiments.common.backend import add_backend_argument
+from experiments.common.cli import compile_for_a_smoke_test
 from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.reproduced import report
 
 TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 
@@ -28,8 +29,6 @@ TARGETS = ("fig1", "fig2", "fig3", "table1", "fig4", "budget")
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     if "--quick" in argv:  # before experiments.paper.settings, whose import starts JAX's backend
-        from experiments.common.cli import compile_for_a_smoke_test
-
         compile_for_a_smoke_test()
     from experiments.paper.settings import DEFAULT_PRESET, PRESETS, out_dir
     from experiments.paper.train_all import default_jobs
@@ -46,8 +45,6 @@ def main(argv=None):
     parser.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESETS,
                         help=f"env and algorithm preset (default {DEFAULT_PRESET!r}: the one results/study/ selected; "
                              "'literal': the paper read literally); non-literal results go to results/<preset>/")
-    from experiments.common.backend import add_backend_argument
-
     add_backend_argument(parser)  # fig1 computes reward surfaces only: no engine, results/fig1/ always
     args = add_allow_dirty_argument(parser).parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
@@ -71,8 +68,6 @@ def main(argv=None):
         from experiments.paper.fig4 import fig4
 
         fig4(args.quick, args.jobs, args.preset, args.backend)
-    from experiments.common.reproduced import report
-
     report(folder)
 
 

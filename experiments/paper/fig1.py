@@ -10,6 +10,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs.config import NavConfig
+from envs.nav_env import reward_terms
+from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
 from experiments.paper.settings import out_dir
 
 
@@ -20,10 +23,6 @@ def fig1(quick=False):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from envs.config import NavConfig
-    from envs.nav_env import reward_terms
-    from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
 
     t0 = time.time()
     d0 = 20.0

@@ -12,8 +12,10 @@ import time
 import numpy as np
 
 from experiments.common.budget import gradient_steps
-from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for
+from experiments.common.provenance import atomic_savefig, atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 from experiments.common.stats import mean_ci95, smooth
+from experiments.common.which_method import which_method
+from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
 from htron_jax import registry
@@ -53,8 +55,6 @@ def plot_curves(results, figure, path, window=5, preset="literal"):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
 
     lengths = episode_lengths(results)
     scenarios = [sc for sc in SCENARIOS if any(k[1] == sc for k in results)]
@@ -138,11 +138,10 @@ def program_seconds(results):
 
 def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     """Train (or resume) the figure's sweeps; write curves.csv, summary.csv, the PNG and the manifest."""
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
-
     t0 = time.time()
     jobs = jobs or default_jobs()
-    results = train_all(figure, quick, jobs=jobs, preset=preset, backend=backend)
+    engine = []  # how its programs ran, for the manifest
+    results = train_all(figure, quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append)
     folder = out_dir(figure, quick, preset, backend)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
@@ -150,8 +149,6 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     plot_curves(results, figure, os.path.join(folder, f"{figure}.png"), preset=preset)
     outputs = ["curves.csv", "summary.csv", f"{figure}.png"]
     if figure == "fig2":  # the user's table at the paper's budget, 6 seeds (its 20-seed form: the verdict's)
-        from experiments.common.which_method import which_method
-
         rows_by_seed = [row for sc in SCENARIOS for row in seed_rows(
             [r for (_, s), r in results.items() if s == sc], 20, scenario=sc, budget="1x")]
         atomic_write_csv(os.path.join(folder, "which_method.csv"), which_method(rows_by_seed, 20))
@@ -168,6 +165,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
                 "env_overrides": dict(spec.env_overrides),
                 "run_keys": {f"{m}/{sc}": r.spec.key() for (m, sc), r in results.items()}},
         seeds=s["seeds"], wall_time_s=time.time() - t0,
+        engine=engine,
         train_wall_time_s=program_seconds(results),
         resumed_updates={f"{m}/{sc}": r.resumed_from for (m, sc), r in results.items()},
         outputs=outputs))

@@ -9,9 +9,11 @@ import time
 import jax
 import numpy as np
 
+from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
 from experiments.paper.settings import COLORS, LABELS, METHODS, PLANNERS, SCENARIO_TITLES, SCENARIOS, out_dir, \
     scenario_env, trainer_for
 from experiments.paper.train_all import train_all
+from htron_jax.rollout import from_planner, from_policy, trajectories
 
 EPISODE_RNG = 30_000
 
@@ -20,8 +22,6 @@ def episode_xy(env, act, rng, steps, action_bound=1.0):
     """xy of the robot after each step of the episode of `env.reset(rng)`, up to its end, under
     an ActFn: the shared rollout (`htron_jax.rollout.trajectories`), actions projected onto
     ||a||_inf <= action_bound as in training."""
-    from htron_jax.rollout import trajectories
-
     def run(key):
         first = jax.tree.map(lambda x: x[None], env.reset(key))
         return trajectories(env, act, key, 1, steps, action_bound, states=first)
@@ -32,8 +32,6 @@ def episode_xy(env, act, rng, steps, action_bound=1.0):
 
 def mean_action_fn(trainer, policy_params):
     """The trained policy's deterministic action as an ActFn (the rollout projects it)."""
-    from htron_jax.rollout import from_policy
-
     return from_policy(trainer.algorithm.make_policy(policy_params, deterministic=True))
 
 
@@ -68,10 +66,9 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
-
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend)
+    engine = []  # how its programs ran, for the manifest
+    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     rng = jax.random.PRNGKey(EPISODE_RNG)
     for ax, scenario in zip(axes, SCENARIOS):
@@ -85,7 +82,6 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
                                        trainer.config.action_bound)
         try:
             from htron_jax.planners import make_planner
-            from htron_jax.rollout import from_planner
             planners = PLANNERS
         except ImportError:  # the planners are optional
             planners = ()
@@ -103,5 +99,5 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"target": "fig4", "quick": quick, "preset": preset, "backend": backend, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
                 "actions": "policy mean, project_inf_norm onto the action bound; planners as they act"},
-        seeds=[0], wall_time_s=time.time() - t0, outputs=["fig4.png"]))
+        seeds=[0], wall_time_s=time.time() - t0, engine=engine, outputs=["fig4.png"]))
     print(f"wrote {folder}/fig4.png")

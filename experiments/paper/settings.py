@@ -15,8 +15,8 @@ import os
 import envs
 from experiments.common.backend import DEFAULT_BACKEND, backend_folder, with_backend
 from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides, algo_presets, check_preset  # noqa: F401
+from experiments.sweeps.runner import RunSpec, build
 from htron_jax import registry
-from htron_jax.train import make_config, make_trainer
 
 SCENARIOS = tuple(envs.SCENARIOS)
 PLANNERS = ("dwa", "ego_graph")
@@ -94,8 +94,6 @@ def run_spec(method, scenario, sigma, quick, preset="literal", budget_factor=1, 
     """One figure sweep: the paper's seeds and sizes, the preset's env and algorithm overrides
     written out in the spec (so its key and manifest name every value), on `backend`; a --quick
     run adds the method's quick overrides (run_algo)."""
-    from experiments.sweeps.runner import RunSpec
-
     s = settings(quick)
     env = tuple(sorted(envs.preset_overrides(check_preset(preset), scenario).items()))
     algo = run_algo(method, quick, preset)
@@ -120,7 +118,6 @@ def scenario_env(specs):
 
 
 def trainer_for(spec, env):
-    """A sweep's trainer (its policy network and config) on an env built by `scenario_env`;
-    the same config as `runner.build`, without building a new env per method."""
-    config = make_config(spec.method, num_updates=spec.num_updates, **dict(spec.algo_overrides))
-    return make_trainer(env, config)
+    """A sweep's trainer (its policy network and config) on an env built by `scenario_env`: runner.build's,
+    given that env, so the methods of a scenario share one env instead of building one each."""
+    return build(spec, env)[2]

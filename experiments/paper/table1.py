@@ -23,11 +23,12 @@ import numpy as np
 
 from experiments.common.budget import gradient_steps
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
+from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, wilson_ci95
 from experiments.paper.settings import (COMPARED, LABELS, PLANNERS, SCENARIOS, out_dir, scenario_env, settings,
                                         trainer_for)
 from experiments.paper.train_all import train_all
-from htron_jax.rollout import from_policy
+from htron_jax.rollout import episode_metrics, from_planner, from_policy, reset_episodes, run_episodes, xy_of
 
 
 def eval_key(seed):
@@ -39,8 +40,6 @@ def evaluation_metrics(env, act, rng, num_episodes, episode_length, action_bound
     """Episode metrics [num_episodes] of `act` on the resets of `rng` (as rollout.collect_episodes),
     plus `path_length_m`: the xy distance the robot travelled, and `end_distance_frac`: where the
     episode ended, as its distance to the goal over the start's (d_end / d0)."""
-    from htron_jax.rollout import episode_metrics, reset_episodes, run_episodes, xy_of
-
     reset_rng, step_rng = jax.random.split(rng)  # the split collect_episodes makes: the same episodes
     states = reset_episodes(env, reset_rng, num_episodes)  # reset once; its xy is the path's start
     transitions, _ = run_episodes(env, act, step_rng, states, episode_length, action_bound, record=xy_of)
@@ -100,8 +99,6 @@ def evaluate_planners(env, seeds, num_episodes_per_seed):
         from htron_jax.planners import make_planner
     except ImportError:
         return {}
-    from htron_jax.rollout import from_planner
-
     out = {}
     for name in PLANNERS:
         act = from_planner(make_planner(name, env))
@@ -241,10 +238,9 @@ def end_states_markdown(rows):
 
 
 def table1(quick, jobs=None, preset="literal", backend="c"):
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
-
     t0 = time.time()
-    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend)
+    engine = []  # how its programs ran, for the manifest
+    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append)
     s = settings(quick)
     rows, counts = [], []
     for scenario in SCENARIOS:
@@ -293,7 +289,7 @@ def table1(quick, jobs=None, preset="literal", backend="c"):
                 "end_states": "where each episode ended (experiments/common/outcomes.py): at the goal "
                               "(reached_goal), else by d_end / d0 < 1/4 past the halfway bump, 1/4..3/4 near it, "
                               "> 3/4 short of it; end_<state>_pct with Wilson intervals"},
-        seeds=s["seeds"], wall_time_s=time.time() - t0, outputs=["table1.csv", "per_seed.csv", "table1.md", "end_states.md"]))
+        seeds=s["seeds"], wall_time_s=time.time() - t0, engine=engine, outputs=["table1.csv", "per_seed.csv", "table1.md", "end_states.md"]))
     print(table_markdown(rows))
     print(end_states_markdown(rows))
     return rows

@@ -1,21 +1,19 @@
 """Every training sweep of a figure, run (or resumed) under one tqdm bar: one program per
 (scenario, sigma) that steps all its methods' episodes in one physics call
-(`experiments.joint.run_joint_sweep`; results identical to one program per method). Fig. 2,
+(`experiments.sweeps.joint.run_joint_sweep`; results identical to one program per method). Fig. 2,
 Table 1 and Fig. 4 share the same trained policies through the checkpoints, so whichever runs
-first trains them."""
+first trains them. The programs run longest first (experiments/sweeps/schedule.py, the one cost
+model); neither the order nor the split changes a result."""
 
 from __future__ import annotations
 
-
 from experiments.common.backend import DEFAULT_BACKEND
 from experiments.paper import settings as paper  # its method tables: read at each access
-from experiments.paper.settings import FIGURES, checkpoint_dir, run_spec, settings, sigma_for
+from experiments.paper.settings import FIGURES, checkpoint_dir, run_spec, sigma_for
+from experiments.sweeps.cluster import run_programs
+from experiments.sweeps.joint import joint_task
+from experiments.sweeps.schedule import SCENARIO_COST, episodes_per_update, longest_first
 from htron_jax import registry
-
-# Relative cost of a scenario's program (measured on 2 cores): the lidar makes obstacles the
-# slowest. A method's runs cost its registry `cost` (in units of one of the paper's methods).
-# Longest first; neither the order nor the split changes a result.
-_SCENARIO_COST = {"obstacles": 1.6, "goal": 1.0, "terrain": 1.0}
 
 
 def default_jobs():
@@ -30,7 +28,7 @@ def default_jobs():
 def parts_of(scenario) -> int:
     """Programs a scenario's methods are split into, so that no program is longer than the
     cheapest scenario's and the programs pack onto the CPUs: the obstacle scene in two."""
-    return max(1, round(_SCENARIO_COST.get(scenario, 1.0) / min(_SCENARIO_COST.values())))
+    return max(1, round(SCENARIO_COST.get(scenario, 1.0) / min(SCENARIO_COST.values())))
 
 
 def split_by_method(groups: dict) -> dict:
@@ -65,25 +63,17 @@ def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAU
     return groups
 
 
-def program_cost(specs) -> float:
-    """A program's relative training time (the longest-first order's key)."""
-    return sum(_SCENARIO_COST.get(s.scenario, 1.0) * registry.get(s.method).cost for s in specs)
-
-
 def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None, preset="literal",
-              backend=DEFAULT_BACKEND):
+              backend=DEFAULT_BACKEND, engine_fn=None):
     """Run (or resume) every (method, scenario) sweep of a figure (`methods`: the figure's,
     FIGURE_METHODS). Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 2), each C physics pool then gets
-    cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping.
+    cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping. `engine_fn(record)`
+    gets how the programs ran (experiments.sweeps.cluster.run_programs), for the caller's manifest.
     """
-    from experiments.sweeps.joint import joint_task
-    from experiments.sweeps.cluster import run_programs
-
     scenarios = scenarios or FIGURES[figure][0]
     methods = tuple(methods or paper.FIGURE_METHODS[figure])
-    n_seeds = len(settings(quick)["seeds"])
     groups = groups_of(figure, quick, methods, scenarios, preset, backend)
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that
     # program: loaded when Fig. 2 finished it, resumed when it was stopped, trained whole when
@@ -97,13 +87,13 @@ def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None,
             groups[key] = cover
 
     pieces = split_by_method(groups)
-    programs = {key: pieces[key] for key in sorted(pieces, key=lambda k: -program_cost(pieces[k]))}  # stable
+    programs = longest_first(pieces)
 
     def task(key):
         name = f"{key[0]}/sigma={'+'.join(f'{x:g}' for x in key[1])}" + (f" ({key[2]})" if key[2] != "1of1" else "")
-        return joint_task(name, programs[key], checkpoint_dir(), n_seeds * len(programs[key]))
+        return joint_task(name, programs[key], checkpoint_dir(), episodes_per_update(programs[key]))
 
-    results = run_programs([task(k) for k in programs], jobs or default_jobs())
+    results = run_programs([task(k) for k in programs], jobs or default_jobs(), engine_fn=engine_fn)
     out = {(r.spec.method, key[0]): r for key, group in zip(programs, results) for r in group
            if r.spec.key() in wanted[key[:2]]}
     return {(m, sc): out[(m, sc)] for sc in scenarios for m in methods}

@@ -12,14 +12,19 @@ folder's per_seed.csv and records that in readout_manifest.json.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import dataclasses
 import os
 import time
 
-from experiments.common.cli import experiment_cli, output_folder
-from experiments.common.provenance import refuse_dirty_tree
+from experiments.common.backend import on_backend
+from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
+                                           refuse_dirty_tree)
+from experiments.common.rows import load_rows
+from experiments.paper.settings import checkpoint_dir, run_spec
+from experiments.sigma_test import readout
+from experiments.sigma_test.readout import METHODS, SIGMAS
+from experiments.sweeps.programs import run_joint_programs
 
 FULL = dict(seeds=tuple(range(20)), updates=120, chunk=10, last=20)
 QUICK = dict(seeds=(0, 1), updates=4, chunk=2, last=2)
@@ -33,9 +38,6 @@ parse_args = experiment_cli("python -m experiments.sigma_test", __doc__, "sigma"
 
 def write_readout(folder, rows):
     """differences.csv/.md, decision.json and sigma.png from per-seed rows; returns the markdown."""
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text
-    from experiments.sigma_test import readout
-
     diffs = readout.differences(rows)
     verdict = readout.decision(diffs)
     md = readout.markdown(diffs, verdict)  # every read-out computed before the first file is written
@@ -47,10 +49,6 @@ def write_readout(folder, rows):
 
 
 def readout_only(folder):
-    from experiments.common.cli import write_readout_manifest
-    from experiments.common.rows import load_rows
-    from experiments.sigma_test import readout
-
     t0 = time.time()
     rows = load_rows(os.path.join(folder, "per_seed.csv"), readout.PER_SEED_TYPES)
     md = write_readout(folder, rows)
@@ -61,10 +59,6 @@ def readout_only(folder):
 
 def make_specs(quick: bool, backend: str = "c") -> tuple:
     """One spec per method: the figures' run spec at every sigma of the test."""
-    from experiments.common.backend import on_backend
-    from experiments.paper.settings import run_spec
-    from experiments.sigma_test.readout import METHODS, SIGMAS
-
     size = QUICK if quick else FULL
     specs = []
     for method in METHODS:
@@ -80,15 +74,11 @@ def main(argv=None):
     refuse_dirty_tree(args.allow_dirty, output_folder(args, "sigma"))
     if args.readout_only:
         return readout_only(output_folder(args, "sigma"))
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
-    from experiments.paper.settings import checkpoint_dir
-    from experiments.sigma_test import readout
-    from experiments.sweeps.programs import run_joint_programs
-
     t0, folder = time.time(), output_folder(args, "sigma")
     size = QUICK if args.quick else FULL
     specs = make_specs(args.quick, args.backend)
-    results = run_joint_programs({"sigma": specs}, checkpoint_dir(), args.jobs)["sigma"]
+    engine = []  # how its program ran, for the manifest
+    results = run_joint_programs({"sigma": specs}, checkpoint_dir(), args.jobs, engine_fn=engine.append)["sigma"]
     rows = readout.per_seed_rows(results, size["last"])
     md = write_readout(folder, rows)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
@@ -99,7 +89,7 @@ def main(argv=None):
                 "run_keys": {s.method: s.key() for s in specs},
                 "algo_overrides": {s.method: dict(s.algo_overrides) for s in specs}},
         seeds=size["seeds"], wall_time_s=time.time() - t0, train_wall_time_s=round(results[0].wall_time_s, 2),
-        resumed_updates=results[0].resumed_from, outputs=OUTPUTS))
+        engine=engine, resumed_updates=results[0].resumed_from, outputs=OUTPUTS))
     print(md)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
 

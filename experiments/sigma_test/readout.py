@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from experiments.common.stats import holm, welch_diff_ci95
+from experiments.common.provenance import atomic_savefig
+from experiments.common.stats import holm, mean_ci95, welch_diff_ci95
+from experiments.paper import settings as paper  # its method tables: read at each access
 
 SIGMAS = (0.02, 0.05, 0.1, 0.25)
 METHODS = ("htron", "reinforce", "ppo")  # PPO: the best Gaussian baseline of amendment 10
@@ -106,10 +108,6 @@ def plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.common.provenance import atomic_savefig
-    from experiments.common.stats import mean_ci95
-    from experiments.paper.settings import COLORS, LABELS
-
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     sigmas = sorted({r["sigma"] for r in rows})
     for ax, (key, name), scale in zip(axes, METRICS, (1, 100)):
@@ -117,7 +115,7 @@ def plot(rows, path):
             stats = [mean_ci95(np.array([r[key] for r in rows if r["method"] == m and r["sigma"] == s])) for s in sigmas]
             mean = np.array([scale * s[0] for s in stats])
             half = np.array([scale * s[1] for s in stats])
-            ax.errorbar(sigmas, mean, yerr=half, marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
+            ax.errorbar(sigmas, mean, yerr=half, marker="o", capsize=3, color=paper.COLORS[m], label=paper.LABELS[m])
         ax.set_xscale("log")
         ax.set_xticks(sigmas, [f"{x:g}" for x in sigmas])
         ax.minorticks_off()

@@ -18,8 +18,6 @@ planner stage in planners.py, the tuning in tune.py and the figures in plot.py.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import json
 import os
@@ -27,8 +25,16 @@ import time
 
 import numpy as np
 
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.backend import add_backend_argument, backend_argv
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_json, atomic_write_text,
+                                           refuse_dirty_tree)
+from experiments.common.stats import mean_ci95
+from experiments.study import tune
+from experiments.study.planners import stage_planners
+from experiments.study.plot import plot_learnability, plot_learning, plot_planners
 from experiments.study.protocol import planner_axes, read_csv, readings, settings, slug, write_csv, write_manifest
+from experiments.study.rules import choose_planner_value, choose_reading, r3_learnable, r4_gaussian_as_described
+from experiments.sweeps.many import run_commands
 
 # ---- learning readings -----------------------------------------------------------------------
 def reading_folder(root, label):
@@ -38,10 +44,6 @@ def reading_folder(root, label):
 def stage_learning(quick, jobs=None, backend="c"):
     """Every reading not yet complete, trained together (experiments.sweeps.many): readings that
     share an env share joint programs; each still gets its own sweep folder and command."""
-    from experiments.sweeps.many import run_commands
-
-    from experiments.common.backend import backend_argv
-
     s, trained, argvs = settings(quick, backend), [], []
     for label, env_args, algo_args, methods in readings(quick):
         done = reading_folder(s["root"], label)
@@ -58,8 +60,6 @@ def stage_learning(quick, jobs=None, backend="c"):
         run_commands(argvs, os.path.join(s["root"], "learning", "checkpoints"), jobs)
     rows = learning_table(s["root"], readings(quick))
     write_csv(rows, os.path.join(s["root"], "learning.csv"))
-    from experiments.study.plot import plot_learning
-
     plot_learning(rows, readings(quick), os.path.join(s["root"], "learning.png"))
     return trained
 
@@ -75,8 +75,6 @@ def per_seed(episodes_csv):
 
 
 def learning_table(root, chosen):
-    from experiments.common.stats import mean_ci95
-
     rows = []
     for label, *_ in chosen:
         for method, seeds in per_seed(os.path.join(reading_folder(root, label), "episodes.csv")).items():
@@ -92,8 +90,6 @@ def learning_table(root, chosen):
 
 # ---- R4 then R3: which reading is learnable ------------------------------------------------
 def r4_results(root, chosen):
-    from experiments.study.rules import r4_gaussian_as_described
-
     rows = read_csv(os.path.join(root, "learning.csv"))
     out = {}
     for label, _, _, methods in chosen:  # a reading that applies to some methods leaves the others literal
@@ -118,12 +114,6 @@ def stage_learnability(quick, jobs=None, backend="c"):
     passed is kept as evidence and cannot change the choice. learnability.json is rewritten
     after each batch, so a finished batch is kept if a later one dies. Returns the readings
     whose R3 run was already complete (loaded, not trained)."""
-    from experiments.common.provenance import atomic_write_json
-    from experiments.study.plot import plot_learnability
-    from experiments.study.rules import r3_learnable
-    from experiments.common.backend import backend_argv
-    from experiments.sweeps.many import run_commands
-
     s = settings(quick, backend)
     r4, results, loaded = r4_results(s["root"], readings(quick)), {}, []
     complete = lambda label: all(os.path.exists(os.path.join(learnability_folder(s["root"], label), f))  # noqa: E731
@@ -176,13 +166,8 @@ def eval_rows(path):
 
 # ---- selection ---------------------------------------------------------------------------------
 def stage_select(quick, backend="c"):
-    from experiments.common.provenance import atomic_write_json, atomic_write_text
-    from experiments.study.rules import choose_planner_value, choose_reading
-
     s, t0 = settings(quick, backend), time.time()
     planners = read_csv(os.path.join(s["root"], "planners.csv"))
-    from experiments.study.plot import plot_planners
-
     plot_planners(planners, os.path.join(s["root"], "planners.png"))
     chosen_env, lines = {}, ["# Study selection (rules of protocol.md; no rule reads an HTRON row)", ""]
     for scenario, axes in planner_axes(quick).items():
@@ -219,16 +204,12 @@ def main(argv=None):
     p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "tune", "tune-added", "all"])
     p.add_argument("--quick", action="store_true", help="tiny sizes under results/quick/study: a smoke test")
     p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
-    from experiments.common.backend import add_backend_argument
-
     args = add_allow_dirty_argument(add_backend_argument(p)).parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         p.error(f"--jobs must be >= 1, got {args.jobs}")
     refuse_dirty_tree(args.allow_dirty, settings(args.quick, args.backend)["root"])
     t0 = time.time()
     if args.stage in ("planners", "all"):
-        from experiments.study.planners import stage_planners
-
         stage_planners(args.quick, args.backend)
     loaded = []  # readings and R3 runs this run found complete (so `all` was not from scratch)
     if args.stage in ("learning", "all"):
@@ -246,13 +227,9 @@ def main(argv=None):
     if args.stage in ("select", "all"):
         stage_select(args.quick, args.backend)
     if args.stage in ("tune", "all"):
-        from experiments.study.tune import stage_tune_chosen
-
-        stage_tune_chosen(args.quick, args.jobs, args.backend)
+        tune.stage_tune_chosen(args.quick, args.jobs, args.backend)
     if args.stage == "tune-added":  # not in `all`: the six's tuning is kept as selected (amendment 12)
-        from experiments.study.tune import stage_tune_chosen
-
-        stage_tune_chosen(args.quick, args.jobs, args.backend, added=True)
+        tune.stage_tune_chosen(args.quick, args.jobs, args.backend, added=True)
     if args.stage == "all":  # the end-to-end time that bench-reproduce reports
         write_manifest(settings(args.quick, args.backend)["root"], "all", {"loaded": loaded, "from_scratch": not loaded},
                        list(range(100, 106)), t0, ["manifest_planners.json", "manifest_learning.json",

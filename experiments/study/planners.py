@@ -10,6 +10,9 @@ import time
 
 import numpy as np
 
+import envs
+from experiments.study.protocol import planner_axes, settings, write_csv, write_manifest
+
 # Paper Table 1: (success %, steps to goal) per planner and scenario.
 PAPER_PLANNERS = {"dwa": {"goal": (100.0, 172), "obstacles": (100.0, 218), "terrain": (27.38, 268)},
                   "ego_graph": {"goal": (88.86, 186), "obstacles": (58.79, 238), "terrain": (65.89, 198)}}
@@ -20,8 +23,7 @@ SUCCESS_TOL, STEPS_TOL = 15.0, 0.25
 def planner_rows(scenario, overrides, n_episodes, backend="c"):
     import jax
 
-    import envs
-    from htron_jax.planners import evaluate_planner, make_planner
+    from htron_jax.planners import evaluate_planner, make_planner  # optional: imported only when a stage runs them
 
     env = envs.make(f"htron_{scenario}", backend=backend, **overrides)
     rows = []
@@ -46,8 +48,6 @@ def planner_rows(scenario, overrides, n_episodes, backend="c"):
 
 
 def stage_planners(quick, backend="c"):
-    from experiments.study.protocol import planner_axes, settings, write_csv, write_manifest
-
     s, t0, rows, done = settings(quick, backend), time.time(), [], {}
     for scenario, axes in planner_axes(quick).items():
         for axis, values in axes:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from experiments.common.provenance import atomic_savefig
+from experiments.paper import settings as paper  # its method tables: read at each access
+from experiments.study.rules import R3_MIN_GOAL_FRACTION
+
 METHODS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 
 
@@ -10,9 +14,6 @@ def plot_learning(rows, chosen, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
-    from experiments.paper.settings import COLORS, LABELS
 
     labels = [r[0] for r in chosen]
     keys = (("frac_halfway", "% of episodes reaching\nthe halfway bump", 100), ("frac_goal", "% of episodes\nreaching the goal", 100),
@@ -29,7 +30,7 @@ def plot_learning(rows, chosen, path):
                     ys.append(scale * float(row[key]))
                     es.append(scale * float(row[key + "_ci95"]))
             lower = [min(e, y) for y, e in zip(ys, es)] if scale != 1 else es  # a fraction's interval stops at 0
-            ax.bar(xs, ys, width, yerr=[lower, es], color=COLORS[method], label=LABELS[method], capsize=2)
+            ax.bar(xs, ys, width, yerr=[lower, es], color=paper.COLORS[method], label=paper.LABELS[method], capsize=2)
         ax.set_ylabel(title, fontsize=9)
         ax.grid(axis="y", alpha=0.3)
         if scale != 1:
@@ -49,9 +50,6 @@ def plot_learnability(r3, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
-    from experiments.study.rules import R3_MIN_GOAL_FRACTION
 
     fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(r3)), 4))
     lrs = sorted({lr for v in r3.values() for lr in v["eval_goal_fraction_by_learning_rate"]}, key=float)
@@ -80,9 +78,6 @@ def plot_planners(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.paper.settings import COLORS, LABELS
-    from experiments.common.provenance import atomic_savefig
-
     panels = list(dict.fromkeys((r["scenario"], r["axis"]) for r in rows))
     ncols = min(4, len(panels))
     nrows = -(-len(panels) // ncols)
@@ -95,12 +90,12 @@ def plot_planners(rows, path):
         for j, planner in enumerate(("dwa", "ego_graph")):
             by = {r["value"]: r for r in mine if r["planner"] == planner}
             xs = [i + (j - 0.5) * 0.4 for i in range(len(values))]
-            bars = ax.bar(xs, [float(by[v]["success_pct"]) for v in values], 0.4, color=COLORS[planner],
-                          label=LABELS[planner] if ax is axes.flat[0] else None)
+            bars = ax.bar(xs, [float(by[v]["success_pct"]) for v in values], 0.4, color=paper.COLORS[planner],
+                          label=paper.LABELS[planner] if ax is axes.flat[0] else None)
             steps = [by[v]["steps_to_goal"] for v in values]
             ax.bar_label(bars, [("" if s in ("nan", "") else f"{float(s):.0f}") for s in steps], fontsize=6)
             ax.axhline(float(mine[[r["planner"] for r in mine].index(planner)]["paper_success_pct"]),
-                       color=COLORS[planner], ls="--", lw=1)
+                       color=paper.COLORS[planner], ls="--", lw=1)
         ax.set_xticks(range(len(values)), values, rotation=30, ha="right", fontsize=7)
         ax.set_title(f"{scenario}: {axis}", fontsize=8)
         ax.grid(axis="y", alpha=0.3)

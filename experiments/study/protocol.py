@@ -12,6 +12,8 @@ import time
 import numpy as np
 
 from envs.config import DEFAULT_GOAL, DEFAULT_START
+from experiments.common.backend import backend_folder
+from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
 
 STUDY_SEEDS = "100-105"
 LEARNABILITY_SEEDS = "100-102"
@@ -69,8 +71,6 @@ READINGS = [
 def settings(quick, backend="c"):
     """Full sizes, or --quick: the first two values of each axis, tiny budgets (a smoke test);
     off the C engine under results/[quick/]<backend>/study."""
-    from experiments.common.backend import backend_folder
-
     if quick:
         s = dict(root=os.path.join("results", "quick", "study"), planner_episodes=4, updates=4, seeds="100-101",
                  learn_updates=8, learn_seeds="100", eval_episodes=2, axis_values=2, readings=2)
@@ -95,8 +95,6 @@ def slug(label):
 
 
 def write_csv(rows, path):
-    from experiments.common.provenance import atomic_write_csv
-
     atomic_write_csv(path, rows)
 
 
@@ -106,8 +104,6 @@ def read_csv(path):
 
 
 def write_manifest(folder, stage, config, seeds, t0, outputs):
-    from experiments.common.provenance import atomic_write_json, manifest
-
     atomic_write_json(os.path.join(folder, f"manifest_{stage}.json"), manifest(
         config={"stage": stage, "protocol": "results/study/protocol.md", **config}, seeds=seeds,
         wall_time_s=time.time() - t0, outputs=outputs))

@@ -19,6 +19,11 @@ import time
 
 import numpy as np
 
+from experiments.common.backend import backend_argv
+from experiments.common.provenance import atomic_write_json, atomic_write_text
+from experiments.study import protocol
+from experiments.study.protocol import METHODS, read_csv, slug, write_manifest
+from experiments.sweeps.many import run_commands
 from htron_jax import registry
 
 LR_FACTORS = (1 / 3, 1.0, 3.0)
@@ -49,11 +54,6 @@ def choose_learning_rate(rows, last=LAST):
 def stage_tune(settings, reading, jobs=None, methods=None, stem="tuning"):
     """Tune `methods` (default: the study's six) in `reading` = (label, env args, algo args);
     writes <stem>.json/.md, its runs under <stem>/ and manifest_<stem>.json."""
-    from experiments.common.provenance import atomic_write_json, atomic_write_text
-    from experiments.common.backend import backend_argv
-    from experiments.study.protocol import METHODS, read_csv, slug, write_manifest
-    from experiments.sweeps.many import run_commands
-
     methods = tuple(methods or METHODS)
 
     t0, root = time.time(), settings["root"]
@@ -95,15 +95,13 @@ def stage_tune(settings, reading, jobs=None, methods=None, stem="tuning"):
 def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
     """The protocol's tuning, in the reading `select` chose; nothing when it chose none. `added`:
     the methods that are not the paper's (htron_jax.registry) instead."""
-    from experiments.study.protocol import readings, settings
-
-    s = settings(quick, backend)
+    s = protocol.settings(quick, backend)
     with open(os.path.join(s["root"], "selection.json")) as f:
         label = json.load(f)["reading"]
     if label is None:
         print("tune: no reading was chosen (selection.md), so nothing is tuned")
         return None
-    _, env_args, algo_args, _ = next(r for r in readings(quick) if r[0] == label)
+    _, env_args, algo_args, _ = next(r for r in protocol.readings(quick) if r[0] == label)
     if added:
         return stage_tune(s, (label, env_args, algo_args), jobs, registry.names(in_paper=False), "tuning_added")
     return stage_tune(s, (label, env_args, algo_args), jobs)

@@ -26,8 +26,6 @@ metric), summary.csv (per cell and sigma), eval.csv with --eval-episodes, and ma
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import argparse
 import csv
 import dataclasses
@@ -41,20 +39,24 @@ import sys
 import time
 from typing import NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from envs.config import SCENARIOS, NavConfig
 from envs.nav_env import HtronNavEnv
-from experiments.sweeps import grid as g
-from experiments.sweeps.runner import (RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid,
-                                episodes_per_update, float_leaves)
 from envs.presets import preset_overrides
 from experiments.common.backend import DEFAULT_BACKEND, add_backend_argument, backend_folder, check_backend
 from experiments.common.presets import DEFAULT_PRESET, PRESETS, algo_overrides
-from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common.provenance import (add_allow_dirty_argument, atomic_write_csv, atomic_write_json,
+                                           atomic_write_text, manifest, refuse_dirty_tree)
+from experiments.common.stats import mean_ci95
+from experiments.sweeps import grid as g
+from experiments.sweeps import programs as scheduling
+from experiments.sweeps.runner import RUNNER_SET_ALGO_FIELDS, RunSpec, algo_config, build, check_float_grid, float_leaves
 from htron_jax import registry
 from htron_jax.config import check_action_bound
-from htron_jax.train import make_config
+from htron_jax.train import evaluate_action_fn, make_config
 
 DEFAULT_ENV = {"backend": "c"}  # the C engine: the fast CPU path the reproduction uses
 LAST = 20  # summary: mean return of the last LAST training episodes of each seed
@@ -66,7 +68,6 @@ class Cell:
 
     spec: RunSpec
     static: tuple  # ((field, value), ...) of the --algo/--env axes fixed in this cell
-    episodes_per_update: int
 
     @property
     def label(self):
@@ -149,7 +150,7 @@ def make_cells(grid: Grid) -> list:
                 env_over = {**DEFAULT_ENV, "backend": grid.backend, **preset_overrides(grid.preset, scenario), **dict(env_fixed)}
                 spec = RunSpec(method, scenario, grid.seeds, grid.sigmas, grid.updates, grid.chunk,
                                tuple(env_over.items()), algo_over, floats)
-                cell = Cell(spec, fixed, 0)
+                cell = Cell(spec, fixed)
                 try:
                     nav = NavConfig(scenario=scenario, **env_over).validate()
                     if nav.elevation_map is not None and not os.path.isfile(nav.elevation_map):
@@ -160,7 +161,7 @@ def make_cells(grid: Grid) -> list:
                     spec.validate()
                 except ValueError as e:
                     raise ValueError(f"{cell.label}: {e}") from None
-                cells.append(dataclasses.replace(cell, episodes_per_update=episodes_per_update(config)))
+                cells.append(cell)
     return cells
 
 
@@ -203,8 +204,6 @@ def per_episode_csv(grid, cells, metrics_of, episode_column: str) -> str:
 def summary_rows(grid, cells, results, evals=None):
     """Per (cell, sigma, float values): mean and 95% CI over seeds of the last-LAST-episode return,
     the fractions of training episodes reaching the halfway bump and the goal."""
-    from experiments.common.stats import mean_ci95
-
     rows = []
     for c, (cell, r) in enumerate(zip(cells, results)):
         groups = {}
@@ -229,12 +228,6 @@ def summary_rows(grid, cells, results, evals=None):
 
 def evaluate(cell: Cell, result, num_episodes: int) -> dict:
     """Metrics [*batch_shape, num_episodes] of each trained policy's mean action (rng 10000 + seed)."""
-    import jax
-    import jax.numpy as jnp
-
-    from htron_jax.rollout import from_policy
-    from htron_jax.train import evaluate_action_fn
-
     env, config, trainer = build(cell.spec)
     shape, runs = cell.spec.batch_shape, cell.spec.runs()
     params = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[len(shape):]), result.policy)
@@ -251,12 +244,9 @@ def evaluate(cell: Cell, result, num_episodes: int) -> dict:
 
 
 def parser():
-    default_jobs = lambda: max(1, min(4, os.cpu_count() or 1))  # noqa: E731
-
     p = argparse.ArgumentParser(prog="python -m experiments.sweeps", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--methods", nargs="*", default=["htron"],
-                   help=" ".join(registry.names()) + " (default htron)")
+    p.add_argument("--methods", nargs="*", default=["htron"], help=" ".join(registry.names()) + " (default htron)")
     p.add_argument("--scenarios", nargs="*", default=["goal"], help=" ".join(SCENARIOS) + " (default goal)")
     p.add_argument("--seeds", nargs="*", default=["0-5"], help="ranges and lists: 0-19, 0,3,7 (default 0-5)")
     p.add_argument("--sigmas", nargs="*", default=["0.25"], help="policy scales (default 0.25, as the paper)")
@@ -272,7 +262,8 @@ def parser():
     p.add_argument("--out", default=None, help="results folder (default results/sweeps/<name from the grid>)")
     p.add_argument("--checkpoints", default=None,
                    help="checkpoint folder (default OUT/checkpoints; results/checkpoints shares the reproduction's)")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="programs run at once (default min(4, CPUs))")
+    p.add_argument("--jobs", type=int, default=max(1, min(4, os.cpu_count() or 1)),
+                   help="programs run at once (default min(4, CPUs))")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a Dask scheduler (tcp://host:8786): each program is one task on its cluster "
                         "(default $DASK_SCHEDULER_ADDRESS, else in this process; docs/cluster.md)")
@@ -311,8 +302,6 @@ def prepare(argv) -> Command:
 
 def write_outputs(command: Command, results, programs, jobs, t0, **extra):
     """episodes.csv, summary.csv, eval.csv (with --eval-episodes) and manifest.json of one command."""
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
-
     argv, args, grid, cells, out = command
     # all computed (evaluation compiles) before the first write: a failure leaves no half-written folder
     episodes = per_episode_csv(grid, cells, [r.metrics for r in results], "episode")
@@ -345,16 +334,15 @@ def write_outputs(command: Command, results, programs, jobs, t0, **extra):
 
 
 def main(argv=None):
-    t0 = time.time()
-    command = prepare(sys.argv[1:] if argv is None else list(argv))
+    t0, command = time.time(), prepare(sys.argv[1:] if argv is None else list(argv))
     args = command.args
     refuse_dirty_tree(args.allow_dirty, command.out)
-    from experiments.sweeps.programs import train_cells
-
-    results, programs = train_cells(command.cells, args.checkpoints or os.path.join(command.out, "checkpoints"),
-                                    args.jobs, joint=not args.separate, scheduler=args.scheduler)
+    engine = []  # how its programs ran, for the manifest
+    checkpoints = args.checkpoints or os.path.join(command.out, "checkpoints")
+    results, programs = scheduling.train_cells(command.cells, checkpoints, args.jobs, joint=not args.separate,
+                                               scheduler=args.scheduler, engine_fn=engine.append)
     programs = list(dict.fromkeys(programs))
-    return write_outputs(command, results, programs, min(args.jobs, len(programs)), t0)
+    return write_outputs(command, results, programs, min(args.jobs, len(programs)), t0, engine=engine)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,10 @@ import hashlib
 import os
 import sys
 import time
-from typing import Optional
+from typing import Callable, Optional
+
+from experiments.common.portable_compile import pool_threads
+from experiments.sweeps import process, runner, thread_pool  # modules: their functions are read at each call
 
 ADDRESS_ENV = "DASK_SCHEDULER_ADDRESS"  # Dask's own name for it (dask.config's scheduler-address)
 CONNECT_TIMEOUT = "30s"
@@ -28,26 +31,24 @@ def scheduler_address(explicit: Optional[str] = None) -> Optional[str]:
     return explicit or os.environ.get(ADDRESS_ENV) or None
 
 
-def run_programs(tasks, jobs: int, scheduler: Optional[str] = None) -> list:
+def run_programs(tasks, jobs: int, scheduler: Optional[str] = None, engine_fn: Optional[Callable] = None) -> list:
     """Results of thread_pool Tasks in their order: on the cluster at `scheduler` (see
-    scheduler_address) or in this process, `jobs` at a time. Either way the run's record (engine,
-    resources, workers) goes to every manifest this process writes (provenance.ENGINE_RUNS)."""
-    from experiments.common.provenance import ENGINE_RUNS
-
+    scheduler_address) or in this process, `jobs` at a time. Either way `engine_fn(record)` (when
+    given) gets the run's record (engine, resources, workers), for the caller's manifest
+    (provenance.manifest(..., engine=records)); nothing is kept here.
+    """
+    report = engine_fn or (lambda record: None)
     address = scheduler_address(scheduler)
     if address is None:
-        from experiments.sweeps.process import compile_seconds, process_cpus
-        from experiments.sweeps.thread_pool import run_in_threads
-
-        t0, compiled = time.time(), compile_seconds()
-        results = run_in_threads(tasks, jobs)
-        ENGINE_RUNS.append({"engine": "in-process", "jobs": jobs, "cpus": len(process_cpus()),
-                            "programs": [t.name for t in tasks], "started_at": round(t0, 3),
-                            "ended_at": round(time.time(), 3),
-                            "compile": {k: round(v - compiled[k], 2) for k, v in compile_seconds().items()}})
+        t0, compiled = time.time(), process.compile_seconds()
+        results = thread_pool.run_in_threads(tasks, jobs)
+        report({"engine": "in-process", "jobs": jobs, "cpus": len(process.process_cpus()),
+                "programs": [t.name for t in tasks], "started_at": round(t0, 3),
+                "ended_at": round(time.time(), 3),
+                "compile": {k: round(v - compiled[k], 2) for k, v in process.compile_seconds().items()}})
         return results
     results, record = run_on_cluster(tasks, address)
-    ENGINE_RUNS.append(record)
+    report(record)
     return results
 
 
@@ -72,16 +73,14 @@ def task_key(name: str, specs) -> str:
 def run_on_cluster(tasks, address: str):
     """(results in the tasks' order, the run's record) of every task trained on the cluster at
     `address`. Submitted longest first (the tasks' order); the first failure cancels the rest."""
+    # distributed is optional (the [cluster] extra), and cluster_worker imports it: both only here
     from distributed import Client, as_completed
     from tqdm import tqdm
 
-    from experiments.common.portable_compile import pool_threads
     from experiments.sweeps.cluster_worker import PinCpus, train_program
-    from experiments.sweeps.process import xla_flags
-    from experiments.sweeps.runner import code_fingerprint
 
     jobs = [checked_job(t) for t in tasks]
-    code = code_fingerprint()
+    code = runner.code_fingerprint()
     t0 = time.time()
     with Client(address, timeout=CONNECT_TIMEOUT) as client:
         connected = time.time()
@@ -90,8 +89,9 @@ def run_on_cluster(tasks, address: str):
             raise RuntimeError(f"the Dask cluster at {address} has no workers")
         client.register_plugin(PinCpus(), name="htron-pin-cpus")  # before any task starts JAX on a worker
         submitted = time.time()
-        futures = [client.submit(train_program, *job, code, xla_flags(), pool_threads(), key=task_key(t.name, job[1]),
-                                 pure=False, retries=0, priority=len(tasks) - i) for i, (t, job) in enumerate(zip(tasks, jobs))]
+        futures = [client.submit(train_program, *job, code, process.xla_flags(), pool_threads(),
+                                 key=task_key(t.name, job[1]), pure=False, retries=0, priority=len(tasks) - i)
+                   for i, (t, job) in enumerate(zip(tasks, jobs))]
         name_of = {f.key: t.name for f, t in zip(futures, tasks)}
         bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep", file=sys.stderr,
                    dynamic_ncols=True, desc=f"dask ({resources['workers']} workers)")

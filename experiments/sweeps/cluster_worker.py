@@ -21,6 +21,8 @@ def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: 
     program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code, the
     XLA flags and XLA's pool size, which must be the driver's (`code`, its fingerprint;
     `driver_xla_flags`; `driver_pool_threads`), or the numbers could differ."""
+    # Imported here, not at the top: a worker imports this module to unpickle PinCpus, and the
+    # training code (JAX, MuJoCo, numpy) is loaded only once the plugin has pinned its CPUs.
     from experiments.sweeps.joint import run_joint_sweep
     from experiments.sweeps.runner import code_fingerprint, run_sweep
 

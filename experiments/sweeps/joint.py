@@ -20,6 +20,7 @@ import jax
 from experiments.sweeps.runner import (Program, RunSpec, SweepResult, batch_inputs, build, build_env, by_runs,
                                        cached_program, check_float_grid, checkpoint_path, env_steps_per_update,
                                        train_in_chunks, trainer_factory)
+from experiments.sweeps.thread_pool import Task
 from htron_jax.train import run_together
 
 # What the specs of one joint program share: the env, the run batch and the chunking. Only the
@@ -74,8 +75,6 @@ def run_joint_sweep(specs: Sequence[RunSpec], checkpoint_dir: Optional[str] = No
 def joint_task(name: str, specs: Sequence[RunSpec], checkpoint_dir: Optional[str], episodes_per_update: int):
     """A thread_pool Task that trains `specs` as one joint program (run_joint_sweep); the
     reproduction's figure groups and the sweep CLI's joint cells both run through it."""
-    from experiments.sweeps.thread_pool import Task
-
     def run(progress, physics_threads, should_stop):
         return run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=physics_threads,
                                should_stop=should_stop)

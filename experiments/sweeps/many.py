@@ -35,7 +35,8 @@ def run_commands(argvs, checkpoint_dir: str, jobs=None) -> list:
     if jobs < 1:
         raise ValueError(f"run_commands: jobs must be >= 1, got {jobs}")
     cells = [cell for c in commands for cell in c.cells]
-    results, program_of = train_cells(cells, checkpoint_dir, jobs)
+    engine = []  # how the shared programs ran, in every command's manifest
+    results, program_of = train_cells(cells, checkpoint_dir, jobs, engine_fn=engine.append)
     programs = list(dict.fromkeys(program_of))
     lines = [shlex.join(["python", "-m", "experiments.sweeps", *c.argv]) for c in commands]
     shared = {"id": hashlib.sha256("\n".join(lines).encode()).hexdigest()[:12], "commands": lines,
@@ -47,5 +48,6 @@ def run_commands(argvs, checkpoint_dir: str, jobs=None) -> list:
         mine, mine_programs = results[start:start + len(c.cells)], program_of[start:start + len(c.cells)]
         start += len(c.cells)
         mine_programs = list(dict.fromkeys(mine_programs))
-        written.append(sweep.write_outputs(c, mine, mine_programs, min(jobs, len(programs)), t0, shared_run=shared))
+        written.append(sweep.write_outputs(c, mine, mine_programs, min(jobs, len(programs)), t0, shared_run=shared,
+                                           engine=engine))
     return written

@@ -12,16 +12,21 @@ readout_manifest.json.
 
 from __future__ import annotations
 
-from experiments.common import provenance  # noqa: F401  (records the commit at process start)
-
 import dataclasses
 import json
 import os
 import sys
 import time
 
-from experiments.common.cli import experiment_cli, output_folder
-from experiments.common.provenance import refuse_dirty_tree
+from experiments.common.backend import on_backend
+from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
+                                           refuse_dirty_tree)
+from experiments.common.reproduced import report
+from experiments.paper.settings import checkpoint_dir
+from experiments.sweeps.programs import run_joint_programs
+from experiments.verdict import cells as c
+from experiments.verdict import readout
 
 OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv"]
 
@@ -34,9 +39,6 @@ parse_args = experiment_cli("python -m experiments.verdict", __doc__, "verdict",
 def write_tables(folder, rows, check, last):
     """differences.csv/.md, verdict.png and the user's table (which_method.csv) from the per-seed
     rows; returns the markdown."""
-    from experiments.common.provenance import atomic_write_csv, atomic_write_text
-    from experiments.verdict import readout
-
     diffs = readout.differences(rows, readout.load_ranking())
     for d in diffs:
         d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
@@ -51,9 +53,6 @@ def write_tables(folder, rows, check, last):
 
 
 def readout_only(folder):
-    from experiments.common.cli import write_readout_manifest
-    from experiments.verdict import readout
-
     t0 = time.time()
     rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
     with open(os.path.join(folder, "manifest.json")) as f:
@@ -71,22 +70,15 @@ def main(argv=None):
     refuse_dirty_tree(args.allow_dirty, folder)
     if args.readout_only:
         return readout_only(folder)
-    from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
-    from experiments.paper.settings import checkpoint_dir
-    from experiments.sweeps.programs import run_joint_programs
-    from experiments.verdict import cells as c
-    from experiments.verdict import readout
-
     t0 = time.time()
-    from experiments.common.backend import on_backend
-
     try:
         cells = [dataclasses.replace(cell, specs=tuple(on_backend(s, args.backend) for s in cell.specs))
                  for cell in c.make_cells(args.quick)]
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
     size = c.QUICK if args.quick else c.FULL
-    by_program = run_joint_programs(c.programs_of(cells), checkpoint_dir(), args.jobs)
+    engine = []  # how its programs ran, for the manifest
+    by_program = run_joint_programs(c.programs_of(cells), checkpoint_dir(), args.jobs, engine_fn=engine.append)
     results = c.cell_results(cells, by_program)
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
@@ -101,7 +93,7 @@ def main(argv=None):
                                       "env_overrides": dict(cell.specs[0].env_overrides),
                                       "algo_overrides": {s.method: dict(s.algo_overrides) for s in cell.specs}}
                           for cell in cells}},
-        seeds=size["seeds"], wall_time_s=time.time() - t0, prefix_check=check,
+        seeds=size["seeds"], wall_time_s=time.time() - t0, engine=engine, prefix_check=check,
         train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in by_program.items()},
         resumed_updates={name: r[0].resumed_from for name, r in by_program.items()},
         outputs=["per_seed.csv", *OUTPUTS]))
@@ -110,8 +102,6 @@ def main(argv=None):
         print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "
               "the budget cell's 1x/3x reads are flagged FAILED in differences.csv", file=sys.stderr)
     print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
-    from experiments.common.reproduced import report
-
     report(folder)
 
 

@@ -18,9 +18,12 @@ import dataclasses
 import json
 import os
 
+from envs.config import NavConfig
 from experiments.common.provenance import REPO_ROOT
 from experiments.paper import settings as paper  # its method tables: read at each access
 from experiments.paper.settings import run_algo, run_spec
+from experiments.study.protocol import READINGS
+from experiments.sweeps import grid as g
 from htron_jax import registry
 
 SEEDS = tuple(range(20))  # 0-5 are Fig. 2's reported seeds, 6-19 new (amendment 8)
@@ -81,9 +84,6 @@ def other_readings(selection: dict, protocol_order, n: int = 2) -> list:
 
 def reading_env(env_args) -> tuple:
     """A study reading's --env assignments (one value each) as a spec's env_overrides, on the C engine."""
-    from envs.config import NavConfig
-    from experiments.sweeps import grid as g
-
     fields = {k: v for k, v in g.field_types(NavConfig).items() if k != "scenario"}
     parsed = g.parse_assignments(env_args, fields, "--env")
     many = [k for k, values in parsed if len(values) != 1]
@@ -103,8 +103,6 @@ def _spec(method, scenario, size, budget=1, env_overrides=None):
 
 def make_cells(quick: bool, selection: dict = None) -> list:
     """Every cell of amendment 8 (`selection`: results/study/selection.json's contents)."""
-    from experiments.study.protocol import READINGS
-
     size = QUICK if quick else FULL
     if selection is None:
         with open(os.path.join(REPO_ROOT, SELECTION)) as f:  # the committed study's, from any working directory

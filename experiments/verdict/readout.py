@@ -18,9 +18,10 @@ import os
 
 import numpy as np
 
-from experiments.common.provenance import REPO_ROOT
+from experiments.common.provenance import REPO_ROOT, atomic_savefig
 from experiments.common.rows import load_rows
 from experiments.common.stats import ALPHA, holm, welch_diff_ci95
+from experiments.common.which_method import which_method
 from experiments.sweeps.runner import per_episode
 from htron_jax import registry
 
@@ -120,8 +121,6 @@ def differences(rows, ranking) -> list:
 def which_method_rows(rows, last: int = LAST) -> list:
     """The user's table (amendment 13) from the per-seed rows: per scene, the best method of its
     Fig. 2 cell at 1x, and of the budget cell at 10x (goal reaching, the only scene run at 10x)."""
-    from experiments.common.which_method import which_method
-
     picked = [dict(r, budget="1x") for r in rows if r["cell"].startswith("fig2/")]
     picked += [dict(r, budget="10x") for r in rows if r["cell"] == "budget" and r["read"] == "10x"]
     return which_method(picked, last)
@@ -180,8 +179,6 @@ def plot(diffs, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from experiments.common.provenance import atomic_savefig
 
     labels = list(dict.fromkeys((d["cell"], d["read"], d["comparison"], d["baseline"]) for d in diffs))
     fig, axes = plt.subplots(1, 2, figsize=(13, 0.38 * len(labels) + 1.6), sharey=True)
