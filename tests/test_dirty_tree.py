@@ -15,25 +15,17 @@ import sys
 import pytest
 
 from experiments.bench import reproduce
+from git_repos import committed_repo, git
+
 from experiments.common import provenance
 
 REPO = provenance.REPO_ROOT
 
 
-def _git(repo, *args):
-    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True,
-                   capture_output=True)
-
-
 @pytest.fixture
 def repo(tmp_path, monkeypatch):
     """A committed repo (code, pyproject.toml, one result) as REPO_ROOT and the cwd."""
-    for rel in ("envs/a.py", "pyproject.toml", "results/fig2/summary.csv", "README.md"):
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_text("x = 1\n")
-    _git(tmp_path, "init", "-q")
-    _git(tmp_path, "add", ".")
-    _git(tmp_path, "commit", "-qm", "init")
+    committed_repo(tmp_path, ("envs/a.py", "pyproject.toml", "results/fig2/summary.csv", "README.md"))
     monkeypatch.setattr(provenance, "REPO_ROOT", str(tmp_path))
     monkeypatch.setattr(provenance, "_START", None)  # this repo's start, recorded by its first refuse_dirty_tree
     monkeypatch.chdir(tmp_path)

@@ -4,9 +4,10 @@
 from __future__ import annotations
 
 import os
-import subprocess
 
 import pytest
+
+from git_repos import committed_repo, git
 
 from experiments.common import cli, provenance
 from experiments.common.provenance import cpu_model_and_isa
@@ -51,18 +52,8 @@ def test_command_line_is_repo_relative():
     assert provenance.command_line(["/usr/bin/tool", "--out", "/tmp/o.json"]) == "python tool --out <outside repo>/o.json"
 
 
-def _git(repo, *args):
-    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True,
-                   capture_output=True)
-
-
 def test_dirty_means_uncommitted_code_under_the_code_folders(tmp_path, monkeypatch):
-    for rel in ("envs/a.py", "README.md"):
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_text("x = 1\n")
-    _git(tmp_path, "init", "-q")
-    _git(tmp_path, "add", ".")
-    _git(tmp_path, "commit", "-qm", "init")
+    committed_repo(tmp_path, ("envs/a.py", "README.md"))
     monkeypatch.setattr(provenance, "REPO_ROOT", str(tmp_path))
     commit = provenance.git_state()[0]
     assert len(commit) == 40 and provenance.git_state() == (commit, False)
