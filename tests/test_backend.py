@@ -17,6 +17,7 @@ from experiments.common.backend import backend_argv, backend_folder, on_backend,
 from experiments.common.cli import experiment_parser, output_folder
 from experiments.common.provenance import atomic_write_json
 from experiments.common.reproduced import IDENTICAL, report
+from experiments.paper import settings
 from experiments.paper.settings import FIGURES, METHODS, out_dir, run_spec, sigma_for
 from experiments.sweeps import cli as sweep
 
@@ -137,7 +138,7 @@ def test_quick_fig2_runs_on_mjx(tmp_path):
         config = json.load(f)["config"]
     assert config["backend"] == "mjx" and config["env_overrides"]["backend"] == "mjx"
     want = {f"{m}/{sc}": run_spec(m, sc, 0.25, True, "calibrated", backend="mjx").key()
-            for m in METHODS for sc in FIGURES["fig2"][0]}
+            for m in settings.FIGURE_METHODS["fig2"] for sc in FIGURES["fig2"][0]}  # SAC too
     assert config["run_keys"] == want
     rows = (folder / "curves.csv").read_text().splitlines()
     assert len(rows) == 1 + len(want) * 2 * 15  # 2 seeds x 15 episodes per run
