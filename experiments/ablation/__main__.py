@@ -20,7 +20,7 @@ import time
 from experiments.ablation import cells as c
 from experiments.ablation import readout
 from experiments.common.backend import DEFAULT_BACKEND, on_backend
-from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.cli import compile_for_a_smoke_test, experiment_cli, output_folder, write_readout_manifest
 from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
                                            refuse_dirty_tree)
 from experiments.common.reproduced import report
@@ -50,6 +50,8 @@ def readout_only(folder):
 
 def main(argv=None):
     args = parse_args(argv)
+    if args.quick:  # a smoke test compiles as `make test` does (before anything computes)
+        compile_for_a_smoke_test()
     refuse_dirty_tree(args.allow_dirty, output_folder(args, "ablation"))
     if args.readout_only:
         return readout_only(output_folder(args, "ablation"))

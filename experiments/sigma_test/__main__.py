@@ -17,7 +17,7 @@ import os
 import time
 
 from experiments.common.backend import on_backend
-from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.cli import compile_for_a_smoke_test, experiment_cli, output_folder, write_readout_manifest
 from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
                                            refuse_dirty_tree)
 from experiments.common.rows import load_rows
@@ -71,6 +71,8 @@ def make_specs(quick: bool, backend: str = "c") -> tuple:
 
 def main(argv=None):
     args = parse_args(argv)
+    if args.quick:  # a smoke test compiles as `make test` does (before anything computes)
+        compile_for_a_smoke_test()
     refuse_dirty_tree(args.allow_dirty, output_folder(args, "sigma"))
     if args.readout_only:
         return readout_only(output_folder(args, "sigma"))

@@ -19,7 +19,7 @@ import sys
 import time
 
 from experiments.common.backend import on_backend
-from experiments.common.cli import experiment_cli, output_folder, write_readout_manifest
+from experiments.common.cli import compile_for_a_smoke_test, experiment_cli, output_folder, write_readout_manifest
 from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
                                            refuse_dirty_tree)
 from experiments.common.reproduced import report
@@ -66,6 +66,8 @@ def readout_only(folder):
 
 def main(argv=None):
     args = parse_args(argv)
+    if args.quick:  # a smoke test compiles as `make test` does (before anything computes)
+        compile_for_a_smoke_test()
     folder = output_folder(args, "verdict")
     refuse_dirty_tree(args.allow_dirty, folder)
     if args.readout_only:
