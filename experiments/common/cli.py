@@ -53,12 +53,9 @@ QUICK_XLA_FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_parallel_codegen
 
 def compile_for_a_smoke_test() -> str:
     """Append QUICK_XLA_FLAGS to XLA_FLAGS, which JAX reads when it starts its backend (so this
-    must run before anything computes); returns the flags in force, for the manifest. Flags
-    already in force (a process started with them, as `make test` is) are kept as they are."""
+    must run before anything computes); returns the flags in force, for the manifest."""
     from jax._src import xla_bridge
 
-    if all(f in os.environ.get("XLA_FLAGS", "").split() for f in QUICK_XLA_FLAGS.split()):
-        return os.environ["XLA_FLAGS"]
     if xla_bridge.backends_are_initialized():
         raise RuntimeError("compile_for_a_smoke_test: JAX's backend already started; XLA_FLAGS would not apply")
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAGS}".strip()
