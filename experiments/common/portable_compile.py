@@ -7,7 +7,7 @@ Three machine facts used to reach the numbers:
   number changed with the machine and with the batch a run shared. Capping the instruction set at
   AVX (no FMA) makes every multiply and add round on its own (`make bench-compile`).
 - YNNPACK. XLA hands reductions (and some dots) to the YNNPACK library (`__ynn_fusion` in the
-  optimised HLO), which picks its kernels by the CPU it finds at run time, past the cap above:
+  optimised HLO), which (like XNNPACK) picks its kernels by the CPU it finds at run time, past the cap:
   the six methods' full-size goal program on an AVX-512 CPU differed from the committed run of an
   AVX2 CPU from the 4th episode. `--xla_cpu_experimental_ynn_fusion_type=` (an empty list) keeps
   every op in XLA's own code, under the cap; the goal program then took 78 s against 75 s here.
