@@ -119,8 +119,8 @@ def row(path: str, code_today: str) -> dict:
             "status": status(m, code_today)}
 
 
-def rows() -> list:
-    code = today()
+def rows(code_today=None) -> list:
+    code = today() if code_today is None else code_today
     return [row(p, code) for p in manifest_paths()]
 
 
@@ -157,7 +157,8 @@ def render(all_rows: list, code_today: str) -> str:
 def write(check: bool) -> list:
     """Rewrite (or, with `check`, compare) docs/results-index.md; the names of what differs."""
     path = os.path.join(ROOT, INDEX_DOC)
-    text = render(rows(), today())
+    code = today()
+    text = render(rows(code), code)
     old = open(path).read() if os.path.exists(path) else None
     if old == text:
         return []

@@ -45,7 +45,7 @@ def run_programs(tasks, jobs: int, scheduler: Optional[str] = None, engine_fn: O
         report({"engine": "in-process", "jobs": jobs, "cpus": len(process.process_cpus()),
                 "programs": [t.name for t in tasks], "started_at": round(t0, 3),
                 "ended_at": round(time.time(), 3),
-                "compile": {k: round(v - compiled[k], 2) for k, v in process.compile_seconds().items()}})
+                "compile": process.compile_seconds_since(compiled)})
         return results
     results, record = run_on_cluster(tasks, address)
     report(record)

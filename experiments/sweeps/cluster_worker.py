@@ -12,7 +12,7 @@ from typing import Optional
 from distributed import WorkerPlugin, get_worker
 
 from experiments.common.portable_compile import pool_threads
-from experiments.sweeps.process import compile_seconds, process_cpus, xla_flags
+from experiments.sweeps.process import compile_seconds, compile_seconds_since, process_cpus, xla_flags
 
 
 def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list,
@@ -41,7 +41,7 @@ def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: 
         results = run_joint_sweep(specs, checkpoint_dir, physics_threads=len(cpus))
     else:
         results = [run_sweep(specs[0], checkpoint_dir, physics_threads=len(cpus))]
-    spent = {k: round(v - compiled[k], 2) for k, v in compile_seconds().items()}
+    spent = compile_seconds_since(compiled)
     return results, {**worker_record(cpus, time.time() - t0), **PINNED, "started_at": round(t0, 3),
                      "ended_at": round(time.time(), 3), "compile": spent,
                      "train_s": round(max(r.wall_time_s for r in results), 2)}

@@ -26,6 +26,7 @@ COMPILE_EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace_s",
                   "/jax/core/compile/backend_compile_duration": "backend_compile_s"}
 _compile_seconds = {name: 0.0 for name in COMPILE_EVENTS.values()}  # this process's, since the clock started
 _clock_lock = threading.Lock()
+_listening = []  # [True] once the listener is registered (JAX has no way to ask)
 
 
 def _on_duration(event, duration, **_):
@@ -42,7 +43,12 @@ def compile_seconds() -> dict:
     import jax
 
     with _clock_lock:
-        if not getattr(compile_seconds, "installed", False):
+        if not _listening:
             jax.monitoring.register_event_duration_secs_listener(_on_duration)
-            compile_seconds.installed = True
+            _listening.append(True)
         return {k: round(v, 3) for k, v in _compile_seconds.items()}
+
+
+def compile_seconds_since(before: dict) -> dict:
+    """The compile seconds by phase spent since `before` (an earlier compile_seconds())."""
+    return {k: round(v - before[k], 2) for k, v in compile_seconds().items()}
