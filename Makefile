@@ -11,6 +11,9 @@ BACKEND_ARG = $(if $(BACKEND),--backend $(BACKEND),)
 # experiments/, pyproject.toml); ALLOW_DIRTY=1 passes --allow-dirty, which its manifest records
 # (allow_dirty: true). QUICK=1 runs (results/quick/, never committed) are not refused.
 DIRTY_ARG = $(if $(ALLOW_DIRTY),--allow-dirty,)
+# WITH_ADDED=1 adds the methods that joined through protocol amendments (SAC) to reproduce-fig2 and
+# reproduce-table1, beside the paper's six: results/<preset>/fig2_with_sac/ and table1_with_sac/.
+ADDED_ARG = $(if $(WITH_ADDED),--with-added,)
 
 .PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict reproduce-sigma \
@@ -42,8 +45,9 @@ TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0 --xla_
 test: $(STAMP)
 	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests
 
+# Everything, compiled as users compile (full optimisation), on two workers as make test.
 test-all: $(STAMP)
-	$(VPY) -m pytest -q tests
+	$(VPY) -m pytest -q -n 2 --dist loadfile tests
 
 # Any grid of methods x scenarios x seeds x sigmas x config fields; defaults: the calibrated preset
 # (its env options and tuned learning rates, as reproduce-*), the C backend, seeds 0-5. E.g.
@@ -115,13 +119,13 @@ bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce $(DIRTY_ARG)
 
 reproduce-fig2: $(STAMP)
-	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
+	$(VPY) -m experiments.paper fig2 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(ADDED_ARG) $(DIRTY_ARG)
 
 reproduce-fig3: $(STAMP)
 	$(VPY) -m experiments.paper fig3 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
 
 reproduce-table1: $(STAMP)
-	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(DIRTY_ARG)
+	$(VPY) -m experiments.paper table1 $(if $(QUICK),--quick,) $(if $(PRESET),--preset $(PRESET),) $(BACKEND_ARG) $(ADDED_ARG) $(DIRTY_ARG)
 
 reproduce-fig1: $(STAMP)
 	$(VPY) -m experiments.paper fig1 $(DIRTY_ARG)

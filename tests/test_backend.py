@@ -126,19 +126,19 @@ def test_bench_gpu_without_an_accelerator_writes_nothing(tmp_path, capsys):
     assert not out.exists() and "no accelerator" in capsys.readouterr().out
 
 
-@pytest.mark.slow  # QUICK Fig. 2 on MJX from scratch: ~53 min on the shared 2-core CPU (docs/reproducing.md, "On a GPU")
+@pytest.mark.slow  # QUICK Fig. 2 (the paper's six) on MJX from scratch: tens of minutes on a 2-core CPU (docs/reproducing.md, "On a GPU")
 def test_quick_fig2_runs_on_mjx(tmp_path):
     """The whole target in a scratch folder: every scenario (per-episode layouts, the obstacle
     lidar, terrain) trains on MJX, and its manifest records the engine and the MJX keys."""
     env = {**os.environ, "PYTHONPATH": REPO}
     subprocess.run([sys.executable, "-m", "experiments.paper", "fig2", "--quick", "--backend", "mjx"], cwd=tmp_path,
-                   env=env, check=True, timeout=3000)
+                   env=env, check=True, timeout=5400)
     folder = tmp_path / out_dir("fig2", True, "calibrated", "mjx")
     with open(folder / "manifest.json") as f:
         config = json.load(f)["config"]
     assert config["backend"] == "mjx" and config["env_overrides"]["backend"] == "mjx"
     want = {f"{m}/{sc}": run_spec(m, sc, 0.25, True, "calibrated", backend="mjx").key()
-            for m in settings.FIGURE_METHODS["fig2"] for sc in FIGURES["fig2"][0]}  # SAC too
+            for m in settings.figure_methods("fig2") for sc in FIGURES["fig2"][0]}
     assert config["run_keys"] == want
     rows = (folder / "curves.csv").read_text().splitlines()
     assert len(rows) == 1 + len(want) * 2 * 15  # 2 seeds x 15 episodes per run

@@ -59,6 +59,22 @@ def test_non_literal_results_go_to_their_own_folder():
     assert paper.out_dir("fig2", True, "calibrated") == os.path.join("results", "quick", "calibrated", "fig2")
 
 
+def test_fig2_trains_the_paper_six_and_the_switch_adds_sac_in_its_own_folder(capsys):
+    assert paper.figure_methods("fig2") == paper.METHODS and "sac" not in paper.figure_methods("fig2")
+    assert paper.figure_methods("fig2", with_added=True) == paper.COMPARED == paper.METHODS + ("sac",)
+    assert paper.figure_methods("fig3", with_added=False) == paper.METHODS
+    assert paper.out_dir(paper.target_name("fig2", True), False, "calibrated") == \
+        os.path.join("results", "calibrated", "fig2_with_sac")
+    assert paper.target_name("table1", True) == "table1_with_sac" and paper.target_name("table1") == "table1"
+    with pytest.raises(ValueError, match="not 'fig3'"):
+        paper.target_name("fig3", True)
+    from experiments.paper.cli import main
+
+    with pytest.raises(SystemExit) as stop:  # refused before anything trains or any folder is written
+        main(["fig3", "--with-added"])
+    assert stop.value.code == 2 and "--with-added applies to fig2, table1, not fig3" in capsys.readouterr().err
+
+
 def test_calibrated_preset_is_what_the_study_selected():
     """envs/presets.py and paper.ALGO_PRESETS hold exactly what results/study/ chose: the planner
     axes per scenario, the chosen learning reading on top, and each method's tuned learning rate."""

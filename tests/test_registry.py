@@ -85,7 +85,8 @@ def test_the_toy_is_listed_with_its_label_wherever_methods_are(toy):
     assert paper.COMPARED == PAPER + ("sac", "toy") and paper.NOT_IN_THE_PAPER == ("sac", "toy")
     assert paper.METHODS == PAPER and "toy" not in paper.GAUSSIAN + paper.LEARNS_ITS_SCALE
     assert (paper.LABELS["toy"], paper.COLORS["toy"], blocks.labels()["toy"]) == ("Toy (a test's)", "tab:pink", "Toy")
-    assert paper.FIGURE_METHODS["fig2"][-1] == "toy" and paper.QUICK_ALGO["toy"] == {"gamma": 0.9}
+    assert paper.figure_methods("fig2", with_added=True)[-1] == "toy" and "toy" not in paper.FIGURE_METHODS["fig2"]
+    assert paper.QUICK_ALGO["toy"] == {"gamma": 0.9}
     assert paper.ALGO_PRESETS["calibrated"]["toy"] == {"learning_rate": 0.002}
     spec = paper.run_spec("toy", "goal", 0.25, quick=True, preset="calibrated")
     assert dict(spec.algo_overrides) == {"learning_rate": 0.002, "gamma": 0.9}

@@ -15,7 +15,7 @@ from experiments.common.budget import gradient_steps
 from experiments.common.provenance import atomic_savefig, atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 from experiments.common.stats import mean_ci95, smooth
 from experiments.common.which_method import which_method
-from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for
+from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for, target_name
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
 from htron_jax import registry
@@ -136,13 +136,15 @@ def program_seconds(results):
     return out
 
 
-def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
-    """Train (or resume) the figure's sweeps; write curves.csv, summary.csv, the PNG and the manifest."""
+def figure_curves(figure, quick, jobs=None, preset="literal", backend="c", with_added=False):
+    """Train (or resume) the figure's sweeps (`with_added`: the added methods too, see
+    settings.target_name); write curves.csv, summary.csv, the PNG and the manifest."""
     t0 = time.time()
     jobs = jobs or default_jobs()
     engine = []  # how its programs ran, for the manifest
-    results = train_all(figure, quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append)
-    folder = out_dir(figure, quick, preset, backend)
+    results = train_all(figure, quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append,
+                        with_added=with_added)
+    folder = out_dir(target_name(figure, with_added), quick, preset, backend)
     atomic_write_text(os.path.join(folder, "curves.csv"), curves_csv(results, figure))
     rows = summary_rows(results)
     atomic_write_csv(os.path.join(folder, "summary.csv"), rows)
@@ -156,7 +158,7 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c"):
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"figure": figure, "quick": quick, "preset": preset, "backend": backend, "jobs": jobs, "methods": methods_of(results),
+        config={"figure": figure, "with_added": with_added, "quick": quick, "preset": preset, "backend": backend, "jobs": jobs, "methods": methods_of(results),
                 "scenarios": sorted({sc for _, sc in results}),
                 "sigmas": {m: sigma_for(m, figure) for m in methods_of(results)}, "num_updates": spec.num_updates,
                 "episodes_per_update": {m: make_config(m, **dict(r.spec.algo_overrides)).episodes_per_update

@@ -52,7 +52,7 @@ def _method_tables() -> dict:
         LABELS={**{m.name: m.label for m in registry.methods()}, **PLANNER_LABELS},
         COLORS={**{m.name: m.color for m in registry.methods()}, **PLANNER_COLORS},
         QUICK_ALGO={m.name: dict(m.quick_overrides) for m in registry.methods() if m.quick_overrides},
-        FIGURE_METHODS={"fig2": compared, "fig3": paper, "budget": paper},  # Fig. 3's sigma axis is the paper's
+        FIGURE_METHODS={"fig2": paper, "fig3": paper, "budget": paper},  # the paper's figures train the paper's six
         ALGO_PRESETS=algo_presets(),
     )
 
@@ -62,6 +62,26 @@ def __getattr__(name):
     if name not in tables:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     return tables[name]
+
+
+# Fig. 2 and Table 1 with the methods that joined through protocol amendments (SAC): `--with-added`
+# (make: WITH_ADDED=1) trains them beside the six and writes the same outputs under <target>_with_<names>/.
+WITH_ADDED_TARGETS = ("fig2", "table1")
+
+
+def figure_methods(figure: str, with_added: bool = False) -> tuple:
+    """The methods a figure trains: the paper's six, plus the added ones with `with_added`."""
+    methods = _method_tables()["FIGURE_METHODS"][figure]
+    return methods + registry.names(in_paper=False) if with_added else methods
+
+
+def target_name(target: str, with_added: bool = False) -> str:
+    """The results folder's name: `target`, or e.g. fig2_with_sac when the added methods train too."""
+    if not with_added:
+        return target
+    if target not in WITH_ADDED_TARGETS:
+        raise ValueError(f"--with-added applies to {', '.join(WITH_ADDED_TARGETS)}, not {target!r}")
+    return "_with_".join([target, "_".join(registry.names(in_paper=False))])
 
 
 def settings(quick: bool):

@@ -64,16 +64,16 @@ def groups_of(figure, quick, methods, scenarios, preset="literal", backend=DEFAU
 
 
 def train_all(figure: str, quick: bool, methods=None, scenarios=None, jobs=None, preset="literal",
-              backend=DEFAULT_BACKEND, engine_fn=None):
+              backend=DEFAULT_BACKEND, engine_fn=None, with_added=False):
     """Run (or resume) every (method, scenario) sweep of a figure (`methods`: the figure's,
-    FIGURE_METHODS). Returns {(m, s): SweepResult}.
+    settings.figure_methods, with the added ones when `with_added`). Returns {(m, s): SweepResult}.
 
     `jobs` joint programs run at once in threads (default 2), each C physics pool then gets
     cpu_count // jobs threads. Results depend on neither `jobs` nor the grouping. `engine_fn(record)`
     gets how the programs ran (experiments.sweeps.cluster.run_programs), for the caller's manifest.
     """
     scenarios = scenarios or FIGURES[figure][0]
-    methods = tuple(methods or paper.FIGURE_METHODS[figure])
+    methods = tuple(methods or paper.figure_methods(figure, with_added))
     groups = groups_of(figure, quick, methods, scenarios, preset, backend)
     # A group whose runs all belong to a Fig. 2 program (Fig. 3's sigma-0.25 methods) IS that
     # program: loaded when Fig. 2 finished it, resumed when it was stopped, trained whole when
