@@ -13,6 +13,8 @@ order of every program, plot and table: do not reorder.
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
 import types
 from typing import Any, Callable, Mapping, Optional
 
@@ -124,32 +126,44 @@ def counts_its_own(config, episode_length):
     return None
 
 
-def _calibrated(learning_rate):
-    """The presets' algorithm half: `literal` the paper's defaults; `calibrated` the study's tuned
-    learning rate (lr x {1/3, 1, 3} of the default, goal scenario, seeds 100-105, in the reading
-    results/study/selection.md chose, which sets no algorithm field). tests/test_presets.py
-    checks them against results/study/."""
-    return {"literal": {}, "calibrated": {"learning_rate": learning_rate}}
+TUNED_PATH = os.path.join(os.path.dirname(__file__), "tuned.json")
+
+
+def read_tuned(path=TUNED_PATH) -> dict:
+    """{preset: {method: config fields}}: the presets' algorithm half as data, so that taking the
+    study's choices changes no training code (htron_jax/tuned.json says where they come from)."""
+    with open(path, encoding="utf-8") as f:
+        table = json.load(f)
+    return {preset: methods for preset, methods in table.items() if preset != "about"}
+
+
+_TUNED = read_tuned()
+
+
+def tuned_fields(name):
+    """A method's `tuned` entry: `literal` the paper's defaults; every other preset its fields in
+    tuned.json (the calibrated learning rates: the study's tuning, results/study/tuning.md)."""
+    return {"literal": {}, **{preset: dict(methods[name]) for preset, methods in _TUNED.items() if name in methods}}
 
 
 # ---- the methods, in the order of every program, plot and table ---------------------------
-# The paper's six; their calibrated learning rates: results/study/tuning.md.
+# The paper's six; their tuned fields: tuned.json (the calibrated ones: results/study/tuning.md).
 register(Method("htron", htron, htron.HTRONConfig(), "HTRON (ours)", "tab:red", one_step, short_label="HTRON",
-                in_paper=True, tuned=_calibrated(0.0003333)))
+                in_paper=True, tuned=tuned_fields("htron")))
 register(Method("reinforce", reinforce, reinforce.ReinforceConfig(), "Reinforce", "tab:blue", one_step,
-                in_paper=True, tuned=_calibrated(0.0003333)))
+                in_paper=True, tuned=tuned_fields("reinforce")))
 register(Method("ppo", ppo, ppo.PPOConfig(), "PPO", "tab:green", ppo_steps, in_paper=True,
-                tuned=_calibrated(0.0009)))
+                tuned=tuned_fields("ppo")))
 register(Method("trpo", trpo, trpo.TRPOConfig(), "TRPO", "tab:purple", trpo_steps, in_paper=True,
-                tuned=_calibrated(0.001)))
+                tuned=tuned_fields("trpo")))
 register(Method("ppo_cauchy", ppo, ppo.PPOConfig(distribution="cauchy"), "PPO (Cauchy)", "tab:olive", ppo_steps,
-                in_paper=True, tuned=_calibrated(0.0003)))
+                in_paper=True, tuned=tuned_fields("ppo_cauchy")))
 register(Method("trpo_cauchy", trpo, trpo.TRPOConfig(distribution="cauchy"), "TRPO (Cauchy)", "tab:brown", trpo_steps,
-                in_paper=True, tuned=_calibrated(0.0003333)))
+                in_paper=True, tuned=tuned_fields("trpo_cauchy")))
 # Off-policy; not one of the paper's methods: it joins the figures, Table 1, the study and the
 # verdict through protocol amendment 13 (results/study/protocol.md). Its learning rate: the same
 # tuning rule on the same seeds (results/study/tuning_added.md). A smoke test's runs are a few
 # episodes long, so it starts learning after one episode, not 2,000 steps. Cost: its gradient
 # steps (75 per episode, batch 256, 2 x 256 networks) make its runs the longest (measured on 2 cores).
 register(Method("sac", sac, sac.SACConfig(), "SAC", "tab:cyan", counts_its_own, learns_its_scale=True,
-                quick_overrides={"min_replay": 256}, cost=15.0, tuned=_calibrated(0.0003)))
+                quick_overrides={"min_replay": 256}, cost=15.0, tuned=tuned_fields("sac")))

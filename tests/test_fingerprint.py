@@ -20,10 +20,12 @@ def _tree(tmp_path, name, source, xml="<mujoco/>"):
     (root / "envs" / "robot.xml").write_text(xml)
     (root / "htron_jax" / "planners" / "dwa.py").write_text(f"X = {len(name)}\n")  # differs per tree
     (root / "htron_jax" / "export.py").write_text(f"Y = {len(name)}\n")  # so does the numpy export
+    (root / "envs" / "presets.py").write_text(f"PRESETS = {{'p': {len(name)}}}\n")  # and the presets (run keys name them)
+    (root / "htron_jax" / "tuned.json").write_text(f'{{"calibrated": {len(name)}}}\n')  # and the tuned table (data)
     return str(root)
 
 
-def test_docstrings_comments_planners_and_the_export_do_not_change_the_digest(tmp_path):
+def test_docstrings_comments_planners_the_export_and_the_presets_do_not_change_the_digest(tmp_path):
     base = tree_fingerprint(_tree(tmp_path, "a", MODULE))
     prose = MODULE.replace("Module docstring.", "Another text.").replace("a comment", "other words")
     prose = prose.replace('    """Function docstring."""\n', "\n    # only a comment now\n")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 from experiments.study.rules import (choose_planner_value, choose_reading, planner_violation, r2_hard_terrain,
                                      r3_learnable, r4_gaussian_as_described)
@@ -92,3 +93,96 @@ def test_tuning_ties_go_to_the_higher_final_return_averaged_over_seeds():
 def test_tuning_grid_is_a_third_one_and_three_times_each_default():
     assert lr_grid("ppo") == [1e-4, 3e-4, 9e-4]
     assert lr_grid("htron") == [float(f"{1e-3 / 3:.4g}"), 1e-3, 3e-3]
+
+
+def _fake_tuning(monkeypatch, tmp_path, goal_of):
+    """stage_tune with each sweep command replaced by runs whose last 20 episodes reach the goal
+    goal_of(method, lr) times;
+    returns (chosen, the rates each round trained)."""
+    import csv
+    import os
+
+    from experiments.study import tune
+
+    rounds = []
+
+    def run_commands(argvs, checkpoint_dir, jobs=None):
+        outs, trained = [], []
+        for argv in argvs:
+            out = argv[argv.index("--out") + 1]
+            methods = argv[argv.index("--methods") + 1:argv.index("--scenarios")]
+            rates = [float(x) for x in argv[argv.index("--algo") + 1].split("=")[1].split(",")]
+            os.makedirs(out, exist_ok=True)
+            with open(os.path.join(out, "episodes.csv"), "w", newline="") as f:
+                w = csv.DictWriter(f, ["method", "seed", "learning_rate", "episode", "reached_goal", "return"])
+                w.writeheader()
+                for m in methods:
+                    for lr in rates:
+                        trained.append((m, lr))
+                        hits = goal_of(m, lr)  # of the last 20 episodes
+                        for row in _episodes(lr, 100, [0] * (25 - hits) + [1] * hits, [1.0] * 25):
+                            w.writerow({**row, "method": m})
+            outs.append(out)
+        rounds.append(sorted(trained))
+        return outs
+
+    monkeypatch.setattr(tune, "run_commands", run_commands)
+    monkeypatch.setattr(tune, "write_manifest", lambda *a, **k: None)
+    settings = dict(root=str(tmp_path), seeds="100-101", updates=4, backend="c")
+    return tune.stage_tune(settings, ("r", [], []), methods=("htron", "ppo")), rounds
+
+
+def test_tuning_extends_an_edge_choice_until_it_is_interior_or_at_the_bound(monkeypatch, tmp_path):
+    """Amendment 14 (a): HTRON's goal fraction falls with the rate (its choice moves down twice
+    and stays at the bound, 1/27 x), PPO's peaks at 9 x its default (one rate added, then interior)."""
+    hits = {"htron": {3.704e-05: 10, 0.0001111: 8, 0.0003333: 6, 0.001: 4, 0.003: 2},
+            "ppo": {1e-4: 1, 3e-4: 2, 9e-4: 3, 0.0027: 5, 0.0081: 4}}
+    chosen, rounds = _fake_tuning(monkeypatch, tmp_path, lambda m, lr: hits[m][lr])
+    assert chosen["htron"]["learning_rate"] == 3.704e-05 and chosen["htron"]["at_bound"]
+    assert chosen["htron"]["added"] == [3.704e-05, 0.0001111]
+    assert chosen["ppo"]["learning_rate"] == 0.0027 and not chosen["ppo"]["at_bound"]
+    assert chosen["ppo"]["added"] == [0.0027, 0.0081] and chosen["ppo"]["grid"] == [1e-4, 3e-4, 9e-4, 0.0027, 0.0081]
+    # only the added rates train in a later round: nothing is trained twice
+    assert rounds[1] == [("htron", 0.0001111), ("ppo", 0.0027)] and rounds[2] == [("htron", 3.704e-05), ("ppo", 0.0081)]
+    assert len(rounds) == 3 and (tmp_path / "tuning.md").read_text().count("at the bound") == 1
+
+
+def test_tuning_keeps_an_interior_choice_without_extending(monkeypatch, tmp_path):
+    chosen, rounds = _fake_tuning(monkeypatch, tmp_path, lambda m, lr: 5 * int(lr in (1e-3, 3e-4)))
+    assert len(rounds) == 1 and all(not c["added"] and not c["at_bound"] for c in chosen.values())
+    assert chosen["htron"]["learning_rate"] == 1e-3 and chosen["ppo"]["learning_rate"] == 3e-4
+
+
+def test_the_calibrated_preset_takes_the_tuning_choices(tmp_path):
+    """take-tuning writes every method's kept rate into the tuned table, and refuses a tuning of
+    another reading than the selection's, naming both."""
+    import json
+
+    import pytest
+
+    from experiments.study import tune
+    from htron_jax import registry
+
+    root = tmp_path / "results" / "quick" / "study"
+    root.mkdir(parents=True)
+    reading = "literal"
+    (root / "selection.json").write_text(json.dumps({"reading": reading}))
+    rates = (1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4)
+    six = {m: {"learning_rate": lr} for m, lr in zip(registry.names(in_paper=True), rates)}
+    (root / "tuning.json").write_text(json.dumps({"reading": reading, "methods": six}))
+    (root / "tuning_added.json").write_text(json.dumps({"reading": reading, "methods": {"sac": {"learning_rate": 5e-3}}}))
+    table = tmp_path / "tuned.json"
+    table.write_text(json.dumps({"about": "x", "calibrated": {}}))
+    os_cwd = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        tune.take_tuning(quick=True, path=str(table))
+        written = json.loads(table.read_text())
+        assert written["about"] == "x" and list(written["calibrated"]) == list(registry.names())
+        assert written["calibrated"]["ppo"] == {"learning_rate": 3e-4}
+        assert registry.read_tuned(str(table))["calibrated"]["sac"] == {"learning_rate": 5e-3}
+        (root / "tuning_added.json").write_text(json.dumps({"reading": "random layouts", "methods": {}}))
+        with pytest.raises(ValueError, match="tuned reading 'random layouts', selection.json chose 'literal'"):
+            tune.take_tuning(quick=True, path=str(table))
+    finally:
+        os.chdir(os_cwd)

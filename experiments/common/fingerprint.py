@@ -5,7 +5,11 @@ import hashlib
 import os
 
 
-NOT_TRAINING = (os.path.join("htron_jax", "export.py"),)  # deployment: never changes a training number
+# Not training code: the numpy export (deployment: never changes a training number), and the env
+# presets, whose values every run key and manifest writes out (run_spec, the sweep CLI), so that
+# taking the study's choices into a preset keeps the study's own results at today's digest. The
+# tuned fields are data (htron_jax/tuned.json), which the digest never reads.
+NOT_TRAINING = (os.path.join("htron_jax", "export.py"), os.path.join("envs", "presets.py"))
 
 
 def tree_fingerprint(root: str) -> str:

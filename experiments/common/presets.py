@@ -4,7 +4,7 @@ entry point that takes `--preset` (make reproduce-*, the sweep CLI) means the sa
 calibrated: the chosen learning reading ("forward + random layouts", results/study/selection.md)
 has no algorithm fields, so the half is each method's learning rate from the study's tuning
 (lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105; results/study/tuning.md, and for
-SAC results/study/tuning_added.md). The values are each method's `tuned` (htron_jax/registry.py).
+SAC results/study/tuning_added.md). The values are each method's `tuned` (htron_jax/registry.py reads them from htron_jax/tuned.json).
 tests/test_presets.py checks both halves against results/study/.
 """
 

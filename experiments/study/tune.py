@@ -6,6 +6,12 @@ Per method the learning rate whose last 20 training episodes reach the goal most
 over seeds) is kept; ties go to the highest mean last-20 return. The rule reads each method's
 own rows only, so HTRON's rows choose HTRON's learning rate and nothing else.
 
+Amendment 14 (a): a choice at the grid's lowest (highest) rate adds the next rate on that side
+(the edge / 3, or x 3) and the same rule chooses again over the enlarged grid, until the choice
+is interior or two rates were added on that side (1/27 to 27 x the default); a choice still at
+the edge is kept and reported "at the bound". Adding a rate trains only that rate: each rate is
+a run of its own in the vmapped program, so the other rates' episodes do not move.
+
 `tune-added` runs the same rule, grid size and seeds for the methods that are not the paper's
 (SAC; protocol amendment 13) into tuning_added.json/.md, leaving the six methods' tuning as it was
 selected (amendment 12 keeps it).
@@ -14,6 +20,7 @@ selected (amendment 12 keeps it).
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 
@@ -27,12 +34,29 @@ from experiments.sweeps.many import run_commands
 from htron_jax import registry
 
 LR_FACTORS = (1 / 3, 1.0, 3.0)
+GRID_FACTOR = 3  # the grid's factor between neighbouring rates
+MAX_ADDED_PER_SIDE = 2  # amendment 14 (a): the grid reaches at most 1/27 to 27 x the default
 LAST = 20  # training episodes at the end of each run that the rule reads
 
 
+def lr_at(method, power: int) -> float:
+    """The grid's rate GRID_FACTOR**power x the method's default, to 4 significant digits."""
+    return float(f"{GRID_FACTOR ** power * registry.get(method).config.learning_rate:.4g}")
+
+
 def lr_grid(method):
-    base = registry.get(method).config.learning_rate
-    return [float(f"{f * base:.4g}") for f in LR_FACTORS]
+    return [lr_at(method, p) for p in (-1, 0, 1)]
+
+
+def next_power(powers, best_power):
+    """Amendment 14 (a): the grid power to add after a choice at `best_power`, or None when the
+    choice is interior or the added rates on its side reached MAX_ADDED_PER_SIDE."""
+    low, high = min(powers), max(powers)
+    if best_power == low and low > -1 - MAX_ADDED_PER_SIDE:
+        return low - 1
+    if best_power == high and high < 1 + MAX_ADDED_PER_SIDE:
+        return high + 1
+    return None
 
 
 def choose_learning_rate(rows, last=LAST):
@@ -51,43 +75,78 @@ def choose_learning_rate(rows, last=LAST):
     return best, means
 
 
-def stage_tune(settings, reading, jobs=None, methods=None, stem="tuning"):
-    """Tune `methods` (default: the study's six) in `reading` = (label, env args, algo args);
-    writes <stem>.json/.md, its runs under <stem>/ and manifest_<stem>.json."""
-    methods = tuple(methods or METHODS)
+def seed_list(seeds: str) -> list:
+    """The seeds of a study's "first-last" range."""
+    first, _, last = seeds.partition("-")
+    return list(range(int(first), int(last or first) + 1))
 
+
+def _grid_command(settings, label, env_args, algo_args, out, methods, rates):
+    argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", settings["seeds"],
+            "--sigmas", "0.25", "--updates", str(settings["updates"]), "--out", out,
+            "--algo", "learning_rate=" + ",".join(map(str, rates)), *algo_args]
+    return argv + (["--env", *env_args] if env_args else []) + backend_argv(settings["backend"])
+
+
+def stage_tune(settings, reading, jobs=None, methods=None, stem="tuning"):
+    """Tune `methods` (default: the study's six) in `reading` = (label, env args, algo args),
+    extending each grid under amendment 14 (a); writes <stem>.json/.md, its runs under <stem>/
+    and manifest_<stem>.json."""
+    methods = tuple(methods or METHODS)
     t0, root = time.time(), settings["root"]
     label, env_args, algo_args = reading
-    chosen, lines = {}, [f"# Tuning in the chosen reading: {label}", "",
-                         "Learning rate in {1/3, 1, 3} x each method's default; kept: the highest mean "
-                         f"fraction of the last {LAST} training episodes reaching the goal (ties: last-{LAST} return).", ""]
-    by_grid = {}  # methods with the same default share one sweep command (and joint programs)
+    powers = {m: [-1, 0, 1] for m in methods}
+    rows = {m: [] for m in methods}
+    todo = dict(powers)  # method -> the grid powers still to train
+    chosen, folders = {}, []
+    while todo:
+        by_rates = {}  # methods with the same rates to train share one sweep command (and joint programs)
+        for method, new in todo.items():
+            by_rates.setdefault(tuple(lr_at(method, p) for p in new), []).append(method)
+        argvs = []
+        for rates, group in by_rates.items():
+            out = os.path.join(root, stem, slug(label), "lr_" + "_".join(f"{lr:g}" for lr in rates))
+            argvs.append(_grid_command(settings, label, env_args, algo_args, out, group, rates))
+            print(f"== tuning {' '.join(group)}: learning rates {list(rates)}", flush=True)
+        outs = run_commands(argvs, os.path.join(root, stem, "checkpoints"), jobs)  # a round's grids at once
+        folders += outs
+        for out, group in zip(outs, by_rates.values()):
+            episodes = read_csv(os.path.join(out, "episodes.csv"))
+            for method in group:
+                rows[method] += [r for r in episodes if r["method"] == method]
+        todo = {}
+        for method in [m for m in methods if m not in chosen]:
+            best, means = choose_learning_rate(rows[method])
+            best_power = next(p for p in powers[method] if math.isclose(lr_at(method, p), best, rel_tol=1e-6))
+            added = next_power(powers[method], best_power)
+            if added is not None:
+                powers[method] = sorted(powers[method] + [added])
+                todo[method] = [added]
+                print(f"== tuning {method}: {best:g} is at the grid's edge; adding {lr_at(method, added):g} "
+                      "(amendment 14 (a))", flush=True)
+                continue
+            chosen[method] = {"learning_rate": best, "by_learning_rate": {str(k): v for k, v in sorted(means.items())},
+                              "grid": sorted(means),
+                              "added": [lr_at(method, p) for p in powers[method] if p not in (-1, 0, 1)],
+                              "at_bound": best_power in (min(powers[method]), max(powers[method]))}
+    lines = [f"# Tuning in the chosen reading: {label}", "",
+             "Learning rate in {1/3, 1, 3} x each method's default; kept: the highest mean "
+             f"fraction of the last {LAST} training episodes reaching the goal (ties: last-{LAST} return). "
+             "A choice at the grid's edge adds the next rate on that side (x 3 or / 3) and chooses again, "
+             "at most twice per side (amendment 14 (a)).", ""]
     for method in methods:
-        by_grid.setdefault(tuple(lr_grid(method)), []).append(method)
-    argvs = []
-    for grid, methods in by_grid.items():
-        out = os.path.join(root, stem, slug(label), "lr_" + "_".join(f"{lr:g}" for lr in grid))
-        argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", settings["seeds"],
-                "--sigmas", "0.25",
-                "--updates", str(settings["updates"]), "--out", out,
-                "--algo", "learning_rate=" + ",".join(map(str, grid)), *algo_args]
-        argvs.append(argv + (["--env", *env_args] if env_args else []) + backend_argv(settings["backend"]))
-        print(f"== tuning {' '.join(methods)}: learning rates {list(grid)}", flush=True)
-    outs = run_commands(argvs, os.path.join(root, stem, "checkpoints"), jobs)  # all grids' programs at once
-    for out, methods in zip(outs, by_grid.values()):
-        episodes = read_csv(os.path.join(out, "episodes.csv"))
-        for method in methods:
-            best, means = choose_learning_rate([r for r in episodes if r["method"] == method])
-            chosen[method] = {"learning_rate": best, "by_learning_rate": {str(k): v for k, v in means.items()}}
-    for method in methods:
-        lines.append(f"- {method}: **{chosen[method]['learning_rate']:g}** " + ", ".join(
-            f"{float(lr):g}: goal {g:.3f}, return {r:.1f}" for lr, (g, r) in chosen[method]["by_learning_rate"].items()))
+        c = chosen[method]
+        note = (" (at the bound)" if c["at_bound"] else "") + (
+            f" (grid extended by {', '.join(f'{lr:g}' for lr in c['added'])})" if c["added"] else "")
+        lines.append(f"- {method}: **{c['learning_rate']:g}**{note}: " + ", ".join(
+            f"{float(lr):g}: goal {g:.3f}, return {r:.1f}" for lr, (g, r) in c["by_learning_rate"].items()))
     atomic_write_json(os.path.join(root, f"{stem}.json"), {"reading": label, "methods": chosen})
     atomic_write_text(os.path.join(root, f"{stem}.md"), "\n".join(lines) + "\n")
-    write_manifest(root, "tune" if stem == "tuning" else stem, {"reading": label, "env": env_args, "algo": algo_args,
-                                                                "methods": list(methods), "factors": list(LR_FACTORS),
-                                                                "last_episodes": LAST},
-                   list(range(100, 106)), t0, [f"{stem}.json", f"{stem}.md", f"{stem}/*/"])
+    write_manifest(root, "tune" if stem == "tuning" else stem,
+                   {"reading": label, "env": env_args, "algo": algo_args, "methods": list(methods),
+                    "factors": list(LR_FACTORS), "grid_factor": GRID_FACTOR, "max_added_per_side": MAX_ADDED_PER_SIDE,
+                    "last_episodes": LAST, "folders": [os.path.relpath(f, root) for f in folders]},
+                   seed_list(settings["seeds"]), t0, [f"{stem}.json", f"{stem}.md", f"{stem}/*/"])
     print("\n".join(lines))
     return json.loads(json.dumps(chosen))
 
@@ -105,3 +164,39 @@ def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
     if added:
         return stage_tune(s, (label, env_args, algo_args), jobs, registry.names(in_paper=False), "tuning_added")
     return stage_tune(s, (label, env_args, algo_args), jobs)
+
+
+def take_tuning(quick=False, backend="c", path=registry.TUNED_PATH):
+    """The calibrated preset takes the tuning's choices (amendment 14 (a)): each method's kept
+    learning rate, with the chosen reading's algorithm fields, written to htron_jax/tuned.json
+    (data: no training-code digest moves). Reads selection.json, tuning.json and tuning_added.json."""
+    from experiments.sweeps import grid
+    from htron_jax.train import make_config
+
+    root = protocol.settings(quick, backend)["root"]
+    with open(os.path.join(root, "selection.json")) as f:
+        label = json.load(f)["reading"]
+    if label is None:
+        raise ValueError(f"take-tuning: {root}/selection.json chose no reading, so there is no calibrated preset to take")
+    _, _, algo_args, _ = next(r for r in protocol.readings(quick) if r[0] == label)
+    kept = {}
+    for stem in ("tuning", "tuning_added"):
+        with open(os.path.join(root, f"{stem}.json")) as f:
+            tuning = json.load(f)
+        if tuning["reading"] != label:
+            raise ValueError(f"take-tuning: {root}/{stem}.json tuned reading {tuning['reading']!r}, "
+                             f"selection.json chose {label!r}: re-run its tuning")
+        kept.update({m: c["learning_rate"] for m, c in tuning["methods"].items()})
+    missing = [m for m in registry.names() if m not in kept]
+    if missing:
+        raise ValueError(f"take-tuning: no tuning for {missing} in {root}/tuning*.json")
+    calibrated = {}
+    for method in registry.names():
+        fields = grid.field_types(make_config(method))
+        algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
+        calibrated[method] = {**algo, "learning_rate": kept[method]}
+    with open(path, encoding="utf-8") as f:
+        about = json.load(f)["about"]
+    atomic_write_text(path, json.dumps({"about": about, "calibrated": calibrated}, indent=2) + "\n")
+    print(f"wrote {os.path.relpath(path)}: " + ", ".join(f"{m} {c['learning_rate']:g}" for m, c in calibrated.items()))
+    return calibrated
