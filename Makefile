@@ -17,7 +17,7 @@ ADDED_ARG = $(if $(WITH_ADDED),--with-added,)
 
 .PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict reproduce-sigma \
-        reproduce-all clean
+        reproduce-all reproduce-status clean
 
 # SCHEDULER=tcp://host:8786 runs every training program of these targets as a task on that Dask
 # cluster (docs/cluster.md); without it they train in this process.
@@ -165,7 +165,16 @@ reproduce-verdict: $(STAMP)
 reproduce-sigma: $(STAMP)
 	$(VPY) -m experiments.sigma_test $(if $(QUICK),--quick,) $(BACKEND_ARG) $(DIRTY_ARG)
 
-reproduce-all: reproduce-fig1 reproduce-fig2 reproduce-fig3 reproduce-table1 reproduce-fig4
+# Every committed result re-made once, in dependency order, a piece at a time (experiments/campaign/plan.py;
+# about 22 h on 2 cores): each finished piece's results are committed as it lands, and a rerun resumes at
+# the first piece not done. CAMPAIGN_ARGS="--commit-to ../main --sync" runs in a clean clone and commits
+# into ../main (docs/reproducing.md, "Re-making everything").
+reproduce-all: $(STAMP)
+	$(VPY) -m experiments.campaign run $(CAMPAIGN_ARGS)
+
+# What the re-make has done, what is pending, and the time left.
+reproduce-status: $(STAMP)
+	$(VPY) -m experiments.campaign status
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -83,6 +83,11 @@ def test_the_cells_follow_amendment_8_on_the_committed_selection():
     # the chosen reading's env is the calibrated preset's; another reading's is its own, on the literal env
     assert dict(cells["fig2/goal"].specs[0].env_overrides)["randomize_start_goal"] is True
     assert "randomize_start_goal" not in dict(cells[f"reading/{others[0]}"].specs[0].env_overrides)
+    # without the added methods (SAC pending): the same cells and specs, less SAC's
+    six = {cell.name: cell for cell in c.make_cells(False, selection, with_added=False)}
+    assert list(six) == list(cells)
+    for name, cell in six.items():
+        assert cell.specs == tuple(s for s in cells[name].specs if s.method != "sac") and cell.reads == cells[name].reads
 
 
 def fake(method, returns, success=None):

@@ -33,7 +33,8 @@ from experiments.common.stats import mean_ci95
 from experiments.study import tune
 from experiments.study.planners import stage_planners
 from experiments.study.plot import plot_learnability, plot_learning, plot_planners
-from experiments.study.protocol import planner_axes, read_csv, readings, settings, slug, write_csv, write_manifest
+from experiments.study.protocol import (made_by_todays_code, planner_axes, read_csv, readings, settings, slug, write_csv,
+                                       write_manifest)
 from experiments.study.rules import choose_planner_value, choose_reading, r3_learnable, r4_gaussian_as_described
 from experiments.sweeps.many import run_commands
 
@@ -48,8 +49,8 @@ def stage_learning(quick, jobs=None, backend="c"):
     s, trained, argvs = settings(quick, backend), [], []
     for label, env_args, algo_args, methods in readings(quick):
         done = reading_folder(s["root"], label)
-        if all(os.path.exists(os.path.join(done, f)) for f in ("episodes.csv", "manifest.json")):
-            print(f"== reading: {label} (complete; its manifest names the commit that made it)", flush=True)
+        if made_by_todays_code(done, ("episodes.csv",)):
+            print(f"== reading: {label} (complete, by today's code; its manifest names the commit)", flush=True)
             continue
         trained.append(label)
         argv = ["--methods", *methods, "--scenarios", "goal", "--preset", "literal", "--seeds", s["seeds"],
@@ -117,14 +118,13 @@ def stage_learnability(quick, jobs=None, backend="c"):
     whose R3 run was already complete (loaded, not trained)."""
     s = settings(quick, backend)
     r4, results, loaded = r4_results(s["root"], readings(quick)), {}, []
-    complete = lambda label: all(os.path.exists(os.path.join(learnability_folder(s["root"], label), f))  # noqa: E731
-                                 for f in ("eval.csv", "manifest.json"))
+    complete = lambda label: made_by_todays_code(learnability_folder(s["root"], label), ("eval.csv",))  # noqa: E731
 
     def train(chosen):
         argvs = []
         for label, env_args, algo_args, _ in chosen:
             if complete(label):
-                print(f"== R3 on reading: {label} (complete; its manifest names the commit that made it)")
+                print(f"== R3 on reading: {label} (complete, by today's code; its manifest names the commit)")
                 loaded.append(label)
                 continue
             argvs.append(["--methods", "ppo", "--scenarios", "goal", "--preset", "literal", "--seeds", s["learn_seeds"],

@@ -5,6 +5,7 @@ settings, and the small CSV/manifest helpers every stage shares (cli, planners, 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import time
@@ -101,6 +102,22 @@ def write_csv(rows, path):
 def read_csv(path):
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def made_by_todays_code(folder, files=("manifest.json",)) -> bool:
+    """`folder` holds `files` and a manifest that today's training code made, from a clean tree
+    under the portable compile (a --quick smoke run: today's training code only), so a stage
+    loads it instead of training it again; anything older is re-made."""
+    from experiments.docs import results_index  # stdlib and git only
+
+    if not all(os.path.exists(os.path.join(folder, f)) for f in ("manifest.json", *files)):
+        return False
+    with open(os.path.join(folder, "manifest.json")) as f:
+        m = json.load(f)
+    code = results_index.today()
+    if f"{os.sep}quick{os.sep}" in os.path.join(os.sep, folder):
+        return results_index.training_code(m) == code
+    return results_index.status(m, code) == "fresh"
 
 
 def write_manifest(folder, stage, config, seeds, t0, outputs):

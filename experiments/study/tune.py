@@ -166,10 +166,11 @@ def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
     return stage_tune(s, (label, env_args, algo_args), jobs)
 
 
-def take_tuning(quick=False, backend="c", path=registry.TUNED_PATH):
+def take_tuning(quick=False, backend="c", path=registry.TUNED_PATH, dry_run=False):
     """The calibrated preset takes the tuning's choices (amendment 14 (a)): each method's kept
     learning rate, with the chosen reading's algorithm fields, written to htron_jax/tuned.json
-    (data: no training-code digest moves). Reads selection.json, tuning.json and tuning_added.json."""
+    (data: no training-code digest moves). Reads selection.json, tuning.json and tuning_added.json;
+    returns the calibrated fields (`dry_run`: without writing them)."""
     from experiments.sweeps import grid
     from htron_jax.train import make_config
 
@@ -195,6 +196,8 @@ def take_tuning(quick=False, backend="c", path=registry.TUNED_PATH):
         fields = grid.field_types(make_config(method))
         algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
         calibrated[method] = {**algo, "learning_rate": kept[method]}
+    if dry_run:
+        return calibrated
     with open(path, encoding="utf-8") as f:
         about = json.load(f)["about"]
     atomic_write_text(path, json.dumps({"about": about, "calibrated": calibrated}, indent=2) + "\n")

@@ -1,5 +1,5 @@
-"""CLI of the verdict at 20 seeds: `python -m experiments.verdict [--quick] [--jobs N] [--readout-only]`
-(make reproduce-verdict).
+"""CLI of the verdict at 20 seeds: `python -m experiments.verdict [--quick] [--jobs N] [--readout-only]
+[--without-added]` (make reproduce-verdict).
 
 Trains every cell of protocol amendment 8 (experiments/verdict/cells.py), one joint program
 each, checkpointed under results/checkpoints (rerun the same command to resume), then writes
@@ -7,7 +7,8 @@ per_seed.csv, differences.csv, differences.md, verdict.png and manifest.json to 
 (results/quick/verdict/ with --quick, a smoke test, not evidence). --readout-only trains
 nothing: it recomputes differences.csv, differences.md and verdict.png from the folder's
 per_seed.csv (and the prefix check from its manifest.json) and records that in
-readout_manifest.json.
+readout_manifest.json. --without-added trains and reads the paper's six only: SAC's cells
+(amendment 14 (e), about 11 h on 2 cores) are then pending, and its read-outs are left out.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import sys
 import time
 
 from experiments.common.backend import on_backend
-from experiments.common.cli import compile_for_a_smoke_test, experiment_cli, output_folder, write_readout_manifest
+from experiments.common.cli import compile_for_a_smoke_test, experiment_parser, output_folder, write_readout_manifest
 from experiments.common.provenance import (atomic_write_csv, atomic_write_json, atomic_write_text, manifest,
                                            refuse_dirty_tree)
 from experiments.common.reproduced import report
@@ -31,9 +32,14 @@ from experiments.verdict import readout
 OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv"]
 
 
-parse_args = experiment_cli("python -m experiments.verdict", __doc__, "verdict",
-                            "2 seeds, 4-episode cells (budget 40): a smoke test",
-                            "train nothing: recompute the tables from the folder's per_seed.csv")
+def parse_args(argv=None):
+    p = experiment_parser("python -m experiments.verdict", __doc__, "verdict",
+                          "2 seeds, 4-episode cells (budget 40): a smoke test")
+    p.add_argument("--readout-only", action="store_true",
+                   help="train nothing: recompute the tables from the folder's per_seed.csv")
+    p.add_argument("--without-added", action="store_true",
+                   help="the paper's six only: the methods added by amendments (SAC) are left out, pending")
+    return p.parse_args(argv)
 
 
 def write_tables(folder, rows, check, last):
@@ -75,7 +81,7 @@ def main(argv=None):
     t0 = time.time()
     try:
         cells = [dataclasses.replace(cell, specs=tuple(on_backend(s, args.backend) for s in cell.specs))
-                 for cell in c.make_cells(args.quick)]
+                 for cell in c.make_cells(args.quick, with_added=not args.without_added)]
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
     size = c.QUICK if args.quick else c.FULL
@@ -88,7 +94,9 @@ def main(argv=None):
     md = write_tables(folder, rows, check, size["last"])
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"protocol": "results/study/protocol.md (amendments 8 and 10)", "quick": args.quick, "jobs": args.jobs,
+        config={"protocol": "results/study/protocol.md (amendments 8, 10, 13 and 14)", "quick": args.quick,
+                "jobs": args.jobs, "with_added": not args.without_added,
+                "methods": list(dict.fromkeys(s.method for cell in cells for s in cell.specs)),
                 "backend": args.backend, "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
                 "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
                                       "run_keys": {s.method: s.key() for s in cell.specs},

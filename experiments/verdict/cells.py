@@ -48,9 +48,9 @@ class Cell:
     reads: tuple
 
 
-def budget_methods() -> tuple:
+def budget_methods(with_added: bool = True) -> tuple:
     """The budget cell's methods: amendment 8's four, then every method that is not the paper's."""
-    return BUDGET_PAPER_METHODS + registry.names(in_paper=False)
+    return BUDGET_PAPER_METHODS + (registry.names(in_paper=False) if with_added else ())
 
 
 def programs_of(cells) -> dict:
@@ -101,14 +101,15 @@ def _spec(method, scenario, size, budget=1, env_overrides=None):
     return spec
 
 
-def make_cells(quick: bool, selection: dict = None) -> list:
-    """Every cell of amendment 8 (`selection`: results/study/selection.json's contents)."""
+def make_cells(quick: bool, selection: dict = None, with_added: bool = True) -> list:
+    """Every cell of amendment 8 (`selection`: results/study/selection.json's contents); without
+    `with_added`, the paper's six only (SAC's cells pending)."""
     size = QUICK if quick else FULL
     if selection is None:
         with open(os.path.join(REPO_ROOT, SELECTION)) as f:  # the committed study's, from any working directory
             selection = json.load(f)
     one = (("1x", size["updates"]),)
-    compared = paper.COMPARED
+    compared = paper.COMPARED if with_added else paper.METHODS
     cells = [Cell(f"fig2/{sc}", selection["reading"], sc, tuple(_spec(m, sc, size) for m in compared), one)
              for sc in ("goal", "obstacles", "terrain")]
     env_args = {label: env for label, env, _, _ in READINGS}
@@ -118,7 +119,7 @@ def make_cells(quick: bool, selection: dict = None) -> list:
                           tuple(_spec(m, "goal", size, env_overrides=env) for m in compared), one))
     top = BUDGET_MULTIPLES[-1]
     cells.append(Cell("budget", selection["reading"], "goal",
-                      tuple(_spec(m, "goal", size, budget=top) for m in budget_methods()),
+                      tuple(_spec(m, "goal", size, budget=top) for m in budget_methods(with_added)),
                       tuple((f"{k}x", k * size["updates"]) for k in BUDGET_MULTIPLES)))
     for cell in cells:  # every method keeps its tuned learning rate (amendment 8)
         for spec in cell.specs:
