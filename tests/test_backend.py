@@ -126,8 +126,8 @@ def test_bench_gpu_without_an_accelerator_writes_nothing(tmp_path, capsys):
     assert not out.exists() and "no accelerator" in capsys.readouterr().out
 
 
-@pytest.mark.slow  # QUICK Fig. 2 (the paper's six) on MJX from scratch: tens of minutes on a 2-core CPU (docs/reproducing.md, "On a GPU")
-def test_quick_fig2_runs_on_mjx(tmp_path):
+@pytest.mark.slow  # QUICK Fig. 2 (the paper's six) on MJX from scratch: about 5 min in make test-all on 2 cores
+def test_quick_fig2_runs_on_mjx(tmp_path, monkeypatch):
     """The whole target in a scratch folder: every scenario (per-episode layouts, the obstacle
     lidar, terrain) trains on MJX, and its manifest records the engine and the MJX keys."""
     env = {**os.environ, "PYTHONPATH": REPO}
@@ -135,8 +135,10 @@ def test_quick_fig2_runs_on_mjx(tmp_path):
                    env=env, check=True, timeout=5400)
     folder = tmp_path / out_dir("fig2", True, "calibrated", "mjx")
     with open(folder / "manifest.json") as f:
-        config = json.load(f)["config"]
+        run = json.load(f)
+    config = run["config"]
     assert config["backend"] == "mjx" and config["env_overrides"]["backend"] == "mjx"
+    monkeypatch.setenv("XLA_FLAGS", run["xla_flags"])  # a key names the flags: --quick's, not this process's
     want = {f"{m}/{sc}": run_spec(m, sc, 0.25, True, "calibrated", backend="mjx").key()
             for m in settings.figure_methods("fig2") for sc in FIGURES["fig2"][0]}
     assert config["run_keys"] == want

@@ -146,11 +146,16 @@ def test_differences_take_the_held_out_best_gaussian_and_report_the_same_seed_on
     assert not r["excludes_zero"] and diffs[("htron - best gaussian", "return")]["excludes_zero"]
     assert r["p_value"] == pytest.approx(stats.ttest_ind([1, 2, 3], [0, 1, 2], equal_var=False).pvalue)
     d = list(diffs.values())
-    np.testing.assert_allclose([x["holm_p"] for x in d], holm([x["p_value"] for x in d]))
-    assert {x["family_size"] for x in d} == {4} and [x["holm_rejects"] for x in d] == [x["holm_p"] <= 0.05 for x in d]
+    # the declared family: best Gaussian, Reinforce, SAC (not trained here: pending, p = 1) and the
+    # PPO pair (TRPO (Cauchy) is not trained, so its pair is not declared) x 2 metrics = 8
+    assert {x["family_size"] for x in d} == {8} and len(d) == 6
+    np.testing.assert_allclose([x["holm_p"] for x in d], holm([x["p_value"] for x in d] + [1.0, 1.0])[:6])
+    assert [x["holm_rejects"] for x in d] == [x["holm_p"] < 0.05 for x in d]
+    pair = diffs[("ppo_cauchy - ppo", "return")]
+    assert (pair["method"], pair["baseline"], pair["diff"]) == ("ppo_cauchy", "ppo", pytest.approx(99.0 - 12.0))
     md = readout.markdown(readout.differences(rows, ("ppo", "trpo", "reinforce")))
-    assert "Gaussian (ppo)" in md and "| +10.0 [+10.0, +10.0] (0.0) pp | 0 * |" in md  # goal rate vs Reinforce
-    assert "over all 4 read-outs" in md
+    assert "best Gaussian (PPO)" in md and "| +10.0 [+10.0, +10.0] (0.0) pp | different |" in md  # goal rate vs Reinforce
+    assert "PPO (Cauchy) - PPO" in md and "declared family of 8 read-outs (6 read so far" in md
 
 
 def test_prefix_check_finds_identical_prefixes_and_reports_a_difference():
@@ -170,16 +175,57 @@ def test_cli_help_and_bad_jobs():
 
 
 def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
+    """A fresh committed verdict's tables are what the read-out gives from its per_seed.csv and
+    scales.csv; a stale one must be pending its re-make (results/pending.txt)."""
     import shutil
 
-    for name in ("per_seed.csv", "manifest.json"):
-        shutil.copy(os.path.join("results", "verdict", name), tmp_path / name)
+    from experiments.docs import results_index as ri
+
+    for name in ("per_seed.csv", "manifest.json", "scales.csv"):
+        if os.path.exists(os.path.join("results", "verdict", name)):
+            shutil.copy(os.path.join("results", "verdict", name), tmp_path / name)
     main(["--readout-only", "--out", str(tmp_path)])
-    for name in ("differences.csv", "differences.md"):
+    with open(os.path.join("results", "verdict", "manifest.json")) as f:
+        fresh = ri.status(json.load(f), ri.today()) == "fresh"
+    if not fresh:
+        assert "results/verdict/manifest.json" in ri.pending()
+    for name in ("differences.csv", "differences.md", "rl_report.md") if fresh else ():
         with open(os.path.join("results", "verdict", name)) as f:
             assert (tmp_path / name).read_text() == f.read(), name
     record = json.loads((tmp_path / "readout_manifest.json").read_text())
     assert record["config"]["readout_only"] is True and record["seeds"] == list(range(20))
+
+
+def test_the_rl_report_normalises_by_each_cells_scale_and_reads_htron_against_the_others(tmp_path):
+    from experiments.verdict import rl
+
+    rng = np.random.default_rng(2)
+    cells = ["fig2/goal", "fig2/obstacles", "reading/a"]
+    rows = [dict(cell=c, read="1x", method=m, seed=s, final_return=float(base + rng.normal()))
+            for c in cells for m, base in (("htron", 50.0), ("ppo", 150.0)) for s in range(10)]
+    rows += [dict(cell="budget", read="1x", method="htron", seed=0, final_return=1e9)]  # not a 120-episode cell
+    scales = {"fig2/goal": dict(random_return=0.0, planner_return=100.0), "reading/a": dict(random_return=0.0,
+                                                                                            planner_return=200.0)}
+    scores, used, left_out = rl.score_table(rows, scales)
+    assert used == ["fig2/goal", "reading/a"] and left_out == ["fig2/obstacles"]
+    assert scores["htron"].shape == (10, 2) and np.mean(scores["htron"][:, 1]) == pytest.approx(0.25, abs=0.05)
+    report = rl.report_rows(rows, scales)
+    poi = next(r for r in report if r["statistic"] == "P(improvement)")
+    assert poi["other"] == "ppo" and poi["value"] == pytest.approx(0.0) and poi["cells_left_out"] == "fig2/obstacles"
+    md = rl.markdown(report)
+    assert "Left out for want of a scale: fig2/obstacles" in md and "| HTRON |" in md
+    rl.plot_profiles(rows, scales, str(tmp_path / "p.png"))
+    assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_the_random_policy_acts_uniformly_in_the_action_box():
+    import jax
+
+    from experiments.verdict.scales import random_policy
+
+    a = np.asarray(random_policy(2)(np.zeros((4000, 7)), jax.random.PRNGKey(0)))
+    assert a.shape == (4000, 2) and a.min() >= -1 and a.max() <= 1 and abs(a.mean()) < 0.05 and a.std() == pytest.approx(
+        1 / np.sqrt(3), abs=0.02)
 
 
 def test_a_cell_with_sac_adds_htron_minus_sac_to_the_family():
@@ -190,8 +236,47 @@ def test_a_cell_with_sac_adds_htron_minus_sac_to_the_family():
     diffs = readout.differences(readout.per_seed_rows(cell, results), ("ppo", "reinforce"))
     sac = {d["metric"]: d for d in diffs if d["comparison"] == "htron - sac"}
     assert sac["return"]["baseline"] == "sac" and sac["return"]["diff"] == pytest.approx(2.0 - 32.0)
-    assert {d["family_size"] for d in diffs} == {6}
-    assert "htron - sac" in readout.markdown(diffs)
+    assert {d["family_size"] for d in diffs} == {6} and len(diffs) == 6  # no Cauchy arm: no heavy-tail pair
+    assert "HTRON - SAC" in readout.markdown(diffs)
+
+
+def test_the_declared_family_is_amendment_14s_74_read_outs_and_pending_ones_count_as_p_1():
+    """8 cell reads x (best Gaussian, Reinforce, SAC, the PPO pair) + the 5 reads that train TRPO x
+    its pair = 37 comparisons x 2 metrics; with SAC's cells pending, 58 are read and the family stays 74."""
+    with open(c.SELECTION) as f:
+        cells = c.make_cells(False, json.load(f))
+    rng = np.random.default_rng(0)
+
+    def rows_of(methods):
+        return [dict(cell=cell.name, reading=cell.reading, scenario=cell.scenario, read=label, episodes=end, method=m,
+                     seed=seed, final_return=float(rng.normal()), goal_fraction=float(rng.uniform()))
+                for cell in cells for label, end in cell.reads for m in methods(cell) for seed in range(20)]
+
+    every = readout.differences(rows_of(lambda cell: [s.method for s in cell.specs]), ("ppo", "trpo", "reinforce"))
+    assert len(every) == 74 and {d["family_size"] for d in every} == {74}
+    six = readout.differences(rows_of(lambda cell: [s.method for s in cell.specs if s.method != "sac"]),
+                              ("ppo", "trpo", "reinforce"))
+    assert len(six) == 74 - 8 * 2 and {d["family_size"] for d in six} == {74}
+    assert {d["comparison"] for d in every} == {"htron - best gaussian", "htron - reinforce", "htron - sac",
+                                                "ppo_cauchy - ppo", "trpo_cauchy - trpo"}
+    assert not [d for d in every if d["cell"] == "budget" and d["comparison"] == "trpo_cauchy - trpo"]
+
+
+def test_words_say_equivalent_different_or_nothing_at_a_floor():
+    """Amendment 14 (c), (d): TOST at the declared margins; both arms at goal rate 0 claim nothing."""
+    cell = c.Cell("fig2/goal", "chosen", "goal", (), (("1x", 20),))
+    seeds = 20
+    rng = np.random.default_rng(1)
+    results = [fake(m, np.repeat((base + 0.01 * rng.normal(size=seeds))[:, None], 20, 1), np.zeros((seeds, 20)))
+               for m, base in (("htron", 100.0), ("reinforce", 100.0), ("ppo", 150.0))]
+    rows = readout.per_seed_rows(cell, results)
+    diffs = {(d["comparison"], d["metric"]): d for d in readout.differences(rows, ("ppo",), {"fig2/goal": 200.0})}
+    assert diffs[("htron - reinforce", "return")]["margin"] == pytest.approx(10.0)  # 5 % of the scale
+    assert diffs[("htron - reinforce", "return")]["words"] == "equivalent within +-10"
+    assert diffs[("htron - best gaussian", "return")]["words"] == "different"
+    assert diffs[("htron - reinforce", "goal rate")]["words"] == "no claim: both arms at 0 in every seed"
+    no_scale = {(d["comparison"], d["metric"]): d for d in readout.differences(rows, ("ppo",))}
+    assert no_scale[("htron - reinforce", "return")]["words"] == "undetermined (no scale for a margin)"
 
 
 def test_sac_trains_in_a_program_of_its_own_per_cell_and_results_come_back_in_cell_order():

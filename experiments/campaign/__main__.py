@@ -91,16 +91,26 @@ def _git(repo, *args, check=True):
     return out.stdout.strip()
 
 
+def _own_code() -> str:
+    """The campaign's own code as it is on disk now."""
+    folder = os.path.dirname(os.path.abspath(__file__))
+    return "".join(open(os.path.join(folder, f)).read() for f in sorted(os.listdir(folder)) if f.endswith(".py"))
+
+
 def sync(source):
     """Take `source`'s newest commit here (this clone commits nothing of its own); refuses when
-    the training code moved, since the campaign runs at one digest."""
-    before = index.tree_fingerprint(ROOT)
+    the training code moved, since the campaign runs at one digest. When the campaign's own code
+    changed, the run starts again as itself, so that the new plan and runner apply."""
+    before, own = index.tree_fingerprint(ROOT), _own_code()
     _git(ROOT, "fetch", "-q", os.path.abspath(source), "HEAD")
     _git(ROOT, "reset", "-q", "--hard", "FETCH_HEAD")
     after = index.tree_fingerprint(ROOT)
     if after != before:
         sys.exit(f"campaign: the training code moved from {before} to {after} in {source}: the re-make runs at "
                  "one digest (envs/ and htron_jax/ stay as they are until it ends)")
+    if _own_code() != own:
+        print("campaign: its own code changed with the sync; starting again with it", flush=True)
+        os.execv(sys.executable, [sys.executable, "-m", "experiments.campaign", *sys.argv[1:]])
 
 
 def _stale_folders(root, folder, code):
@@ -155,6 +165,31 @@ def land(piece, target, wall_s):
          f"({wall_s / 60:.0f} min; python -m {' '.join(piece.argv)})", "--", *paths, *gone, index.PENDING,
          index.INDEX_DOC)
     print(f"campaign: committed {piece.name} in {target}: {len(staged.splitlines())} files", flush=True)
+    regenerate_docs(piece, target)
+
+
+DOCS = ("README.md", "docs")
+
+
+def regenerate_docs(piece, target):
+    """`make docs` in `target` after a landing, committing the pages it rewrote. A page with
+    uncommitted edits there is left out (someone is editing it). A failure is reported and the
+    campaign goes on: the results are committed, and the generator is fixed beside it."""
+    if not os.path.isdir(os.path.join(target, "experiments", "docs")):
+        return  # not a checkout of this project (a test's repository)
+    edited = set(_git(target, "diff", "--name-only", "--", *DOCS).splitlines())
+    python = os.path.join(target, ".venv", "bin", "python")
+    made = subprocess.run([python if os.path.exists(python) else sys.executable, "-m", "experiments.docs"],
+                          cwd=target, capture_output=True, text=True)
+    if made.returncode != 0:
+        print(f"campaign: WARNING: make docs failed after {piece.name}; the docs are not regenerated:\n"
+              f"{made.stderr.strip()[-2000:]}", flush=True)
+        return
+    rewritten = [p for p in _git(target, "diff", "--name-only", "--", *DOCS).splitlines() if p not in edited]
+    if rewritten:
+        _git(target, "add", "--", *rewritten)
+        _git(target, "commit", "-q", "-m", f"docs: regenerated from the re-made {piece.name}", "--", *rewritten)
+        print(f"campaign: docs regenerated after {piece.name}: {', '.join(rewritten)}", flush=True)
 
 
 def refresh_index():

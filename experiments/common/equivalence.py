@@ -65,15 +65,27 @@ def words(different_p: float, equivalent_p: float, margin: float, floor=None, al
     return EQUIVALENT.format(m=margin) if equivalent else UNDETERMINED
 
 
-def read_family(readouts: list) -> list:
-    """Each read-out dict (its `a`, `b`, `margin`, `welch_p`, and `goal_rate` True for a goal
-    fraction) with `tost_p`, both Holm-adjusted p-values over the whole family, its floor and its
-    words. Floors stay in the family: its size is fixed before the runs (amendment 14 (d))."""
-    tost = [tost_p(r["a"], r["b"], r["margin"]) for r in readouts]
-    welch_holm, tost_holm = holm([r["welch_p"] for r in readouts]), holm(tost)
+def padded_holm(p_values, family_size: int):
+    """Holm over a declared family of which only `p_values` are read so far: the read-outs still
+    pending count as p = 1, so every adjusted p is what it will be at most once they are read."""
+    if family_size < len(p_values):
+        raise ValueError(f"padded_holm: {len(p_values)} read-outs exceed the declared family of {family_size}")
+    return holm(list(p_values) + [1.0] * (family_size - len(p_values)))[:len(p_values)]
+
+
+def read_family(readouts: list, family_size: int = None) -> list:
+    """Each read-out dict (its `a`, `b`, `margin` (None: no scale, so no equivalence can be shown),
+    `welch_p`, and `goal_rate` True for a goal fraction) with `tost_p`, both Holm-adjusted p-values
+    over the whole family (`family_size`: the declared one, pending read-outs counted as p = 1), its
+    floor and its words. Floors stay in the family: its size is fixed before the runs (amendment 14 (d))."""
+    size = len(readouts) if family_size is None else family_size
+    tost = [tost_p(r["a"], r["b"], r["margin"]) if r["margin"] is not None else 1.0 for r in readouts]
+    welch_holm, tost_holm = padded_holm([r["welch_p"] for r in readouts], size), padded_holm(tost, size)
     out = []
     for r, t, wh, th in zip(readouts, tost, welch_holm, tost_holm):
         floor = floor_value(r["a"], r["b"]) if r.get("goal_rate") else None
+        said = words(float(wh), float(th), r["margin"], floor) if r["margin"] is not None else (
+            DIFFERENT if wh < ALPHA else "undetermined (no scale for a margin)")
         out.append({**r, "tost_p": t, "welch_p_holm": float(wh), "tost_p_holm": float(th), "floor": floor,
-                    "words": words(float(wh), float(th), r["margin"], floor)})
+                    "words": FLOOR.format(v=floor) if floor is not None else said, "family_size": size})
     return out

@@ -27,9 +27,13 @@ from experiments.common.reproduced import report
 from experiments.paper.settings import checkpoint_dir
 from experiments.sweeps.programs import run_joint_programs
 from experiments.verdict import cells as c
-from experiments.verdict import readout
+from experiments.common.rows import load_rows
+from experiments.verdict import readout, rl
+from experiments.verdict.scales import cell_scales
 
-OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv"]
+OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv", "rl_report.csv", "rl_report.md",
+           "profiles.png"]
+SCALE_TYPES = dict(random_return=float, dwa_return=float, ego_graph_return=float, planner_return=float, episodes=int)
 
 
 def parse_args(argv=None):
@@ -42,18 +46,32 @@ def parse_args(argv=None):
     return p.parse_args(argv)
 
 
-def write_tables(folder, rows, check, last):
-    """differences.csv/.md, verdict.png and the user's table (which_method.csv) from the per-seed
-    rows; returns the markdown."""
-    diffs = readout.differences(rows, readout.load_ranking())
+def load_scales(path) -> dict:
+    """{cell: its scales.csv row} (the row's `scale` None where the planners do no better than random);
+    {} when the folder has none (a verdict made before amendment 14: no return equivalence to show)."""
+    if not os.path.exists(path):
+        return {}
+    rows = load_rows(path, SCALE_TYPES)
+    return {r["cell"]: {**r, "scale": float(r["scale"]) if r["scale"] not in ("", "None") else None} for r in rows}
+
+
+def write_tables(folder, rows, check, last, scales):
+    """differences.csv/.md, verdict.png, the user's table (which_method.csv) and the RL report
+    (rl_report.csv/.md, profiles.png) from the per-seed rows and the cells' scales; returns the markdown."""
+    diffs = readout.differences(rows, readout.load_ranking(), {c: s["scale"] for c, s in scales.items()})
     for d in diffs:
         d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
-    md = readout.markdown(diffs)  # every read-out computed before the first file is written
+    usable = {c: s for c, s in scales.items() if s["scale"] is not None}
+    report = rl.report_rows(rows, usable)
+    md = readout.markdown(diffs) + "\n" + rl.markdown(report)  # every read-out computed before the first file is written
     which = readout.which_method_rows(rows, last)
     os.makedirs(folder, exist_ok=True)
+    atomic_write_csv(os.path.join(folder, "rl_report.csv"), report or [dict(statistic="none")])
+    atomic_write_text(os.path.join(folder, "rl_report.md"), rl.markdown(report))
+    rl.plot_profiles(rows, usable, os.path.join(folder, "profiles.png"))
     atomic_write_csv(os.path.join(folder, "which_method.csv"), which)
     atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
-    atomic_write_text(os.path.join(folder, "differences.md"), md)
+    atomic_write_text(os.path.join(folder, "differences.md"), readout.markdown(diffs))
     readout.plot(diffs, os.path.join(folder, "verdict.png"))
     return md
 
@@ -63,10 +81,13 @@ def readout_only(folder):
     rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
     with open(os.path.join(folder, "manifest.json")) as f:
         run = json.load(f)
-    md = write_tables(folder, rows, run["prefix_check"], run["config"]["last_episodes"])
-    write_readout_manifest(folder, "results/study/protocol.md (amendments 8 and 10)",
-                           [os.path.join(folder, "per_seed.csv"), os.path.join(folder, "manifest.json"), readout.TUNING],
-                           rows, t0, OUTPUTS, best_gaussian_ranking=list(readout.load_ranking()))
+    scales = load_scales(os.path.join(folder, "scales.csv"))
+    md = write_tables(folder, rows, run["prefix_check"], run["config"]["last_episodes"], scales)
+    write_readout_manifest(folder, "results/study/protocol.md (amendments 8, 10, 13 and 14)",
+                           [os.path.join(folder, f) for f in ("per_seed.csv", "manifest.json", "scales.csv")
+                            if os.path.exists(os.path.join(folder, f))] + [readout.TUNING],
+                           rows, t0, OUTPUTS, best_gaussian_ranking=list(readout.load_ranking()),
+                           scales="scales.csv" if scales else "none: no return margin, no RL report")
     print(md)
 
 
@@ -91,8 +112,11 @@ def main(argv=None):
 
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
-    md = write_tables(folder, rows, check, size["last"])
+    scale_rows = cell_scales(cells, args.quick)  # amendment 14 (f): random policy and planners per cell
+    scales = {r["cell"]: r for r in scale_rows}
+    md = write_tables(folder, rows, check, size["last"], scales)
     atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
+    atomic_write_csv(os.path.join(folder, "scales.csv"), scale_rows)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
         config={"protocol": "results/study/protocol.md (amendments 8, 10, 13 and 14)", "quick": args.quick,
                 "jobs": args.jobs, "with_added": not args.without_added,
@@ -106,7 +130,7 @@ def main(argv=None):
         seeds=size["seeds"], wall_time_s=time.time() - t0, engine=engine, prefix_check=check,
         train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in by_program.items()},
         resumed_updates={name: r[0].resumed_from for name, r in by_program.items()},
-        outputs=["per_seed.csv", *OUTPUTS]))
+        outputs=["per_seed.csv", "scales.csv", *OUTPUTS]))
     print(md)
     if not check["identical"]:
         print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "

@@ -1,14 +1,16 @@
-"""The verdict's read-outs (protocol amendments 8 and 10), from per-episode training metrics to
-the differences.
+"""The verdict's read-outs (protocol amendments 8, 10, 13 and 14), from per-episode training
+metrics to the differences and their words.
 
 Per seed: the mean return and the goal-reaching fraction (`success`) of the LAST episodes
-before each read. Per (cell, read): (a) HTRON minus the best Gaussian baseline (of Reinforce,
-PPO and TRPO, the one with the highest mean return on the held-out tuning seeds, so the
-baseline is not picked on the seeds it is compared on), (b) HTRON minus Reinforce and (c), where
-the cell trained it, HTRON minus each method that is not the paper's (`htron_jax.registry`;
-SAC, amendment 13), each the difference of seed means with a 95 % Welch interval, the smallest
-difference the seeds resolve (80 % power, two-sided 5 %), the Welch p-value and its Holm
-adjustment over every read-out.
+before each read. Per (cell, read), amendment 14 (b)'s comparisons: HTRON minus the best
+Gaussian baseline (of Reinforce, PPO and TRPO, the one with the highest mean return on the
+held-out tuning seeds, so the baseline is not picked on the seeds it is compared on), HTRON
+minus Reinforce, HTRON minus each method that is not the paper's (`htron_jax.registry`; SAC,
+amendment 13), and the like-for-like heavy-tail pairs PPO (Cauchy) minus PPO and TRPO (Cauchy)
+minus TRPO. Each is a difference of seed means with a 95 % Welch interval and the smallest
+difference the seeds resolve (80 % power, two-sided 5 %); its words ("different", "equivalent
+within +-m", "undetermined", or no claim at a goal-rate floor) come from the Welch and TOST
+p-values Holm-adjusted over the declared family (experiments/common/equivalence.py).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import numpy as np
 
 from experiments.common.provenance import REPO_ROOT, atomic_savefig
 from experiments.common.rows import load_rows
-from experiments.common.stats import ALPHA, holm, welch_diff_ci95
+from experiments.common.equivalence import GOAL_RATE_MARGIN, RETURN_MARGIN_OF_SCALE, read_family
+from experiments.common.stats import ALPHA, welch_diff_ci95
 from experiments.common.which_method import which_method
 from experiments.sweeps.runner import per_episode
 from htron_jax import registry
@@ -89,33 +92,60 @@ def best_gaussian(rows, ranking=None) -> str:
     return max(present, key=lambda m: np.mean([r["final_return"] for r in by[m]]))
 
 
-def differences(rows, ranking) -> list:
-    """One row per (cell, read, comparison, metric): HTRON minus the other method, Welch 95 %,
-    with Holm's adjustment of the p-values over every row (the verdict's family)."""
+HEAVY_TAIL_PAIRS = (("ppo_cauchy", "ppo"), ("trpo_cauchy", "trpo"))  # amendment 14 (b): like for like
+
+
+def comparisons(by: dict, ranking) -> list:
+    """The declared comparisons of one (cell, read), whose methods are `by`'s: (label, method,
+    other) with other None where the cell has not trained it yet (a method added by amendment,
+    pending). Amendment 14 (b): HTRON minus the best Gaussian, minus Reinforce and minus each
+    added method; PPO (Cauchy) minus PPO; TRPO (Cauchy) minus TRPO where the cell trains TRPO."""
+    rows = [row for rows in by.values() for row in rows]
+    out = [("htron - best gaussian", "htron", best_gaussian(rows, ranking)), ("htron - reinforce", "htron", "reinforce")]
+    out += [(f"htron - {m}", "htron", m if m in by else None) for m in registry.names(in_paper=False)]
+    out += [(f"{a} - {b}", a, b) for a, b in HEAVY_TAIL_PAIRS if a in by and b in by]
+    return out
+
+
+def differences(rows, ranking, scales=None) -> list:
+    """One row per (cell, read, comparison, metric) read so far: the first method minus the
+    other, Welch 95 %, and amendment 14's words (experiments.common.equivalence): Holm-adjusted
+    Welch and TOST p-values over the declared family (pending read-outs count as p = 1), a goal
+    rate margin of 5 points and a return margin of 5 % of the cell's scale (`scales`: {cell:
+    planner - random return, or None}; without it no return equivalence can be shown)."""
     groups = {}
     for row in rows:
         groups.setdefault((row["cell"], row["read"]), []).append(row)
-    out = []
+    out, declared = [], 0
     for (cell, read), group in groups.items():
         by = _by_method(group)
         if "htron" not in by:
             raise ValueError(f"differences: cell {cell} read {read} has no HTRON rows")
-        best, same_seed = best_gaussian(group, ranking), best_gaussian(group)
-        others = [("htron - best gaussian", best), ("htron - reinforce", "reinforce")]
-        others += [(f"htron - {m}", m) for m in registry.names(in_paper=False) if m in by]
-        for comparison, other in others:
+        same_seed = best_gaussian(group)
+        scale = (scales or {}).get(cell)
+        for comparison, method, other in comparisons(by, ranking):
+            declared += len(METRICS)
+            if other is None:
+                continue
             for key, name in METRICS:
-                a = [r[key] for r in by["htron"]]
+                a = [r[key] for r in by[method]]
                 b = [r[key] for r in by[other]]
                 w = welch_diff_ci95(a, b)
+                margin = GOAL_RATE_MARGIN if key == "goal_fraction" else (
+                    RETURN_MARGIN_OF_SCALE * scale if scale else None)
                 out.append(dict(cell=cell, reading=group[0]["reading"], read=read, comparison=comparison,
-                                baseline=other, metric=name, htron_mean=float(np.mean(a)),
-                                baseline_mean=float(np.mean(b)), n_htron=len(a), n_baseline=len(b), **w,
+                                method=method, baseline=other, metric=name, method_mean=float(np.mean(a)),
+                                baseline_mean=float(np.mean(b)), n_method=len(a), n_baseline=len(b), **w,
                                 excludes_zero=bool(w["low"] > 0 or w["high"] < 0),
-                                same_seed_baseline=same_seed if comparison.endswith("gaussian") else other))
-    for d, p in zip(out, holm([d["p_value"] for d in out])):
-        d.update(holm_p=float(p), holm_rejects=bool(p <= ALPHA), family_size=len(out))
-    return out
+                                same_seed_baseline=same_seed if comparison.endswith("gaussian") else other,
+                                a=a, b=b, welch_p=w["p_value"], goal_rate=key == "goal_fraction", margin=margin))
+    family = read_family(out, declared)
+    for d in family:
+        for k in ("a", "b", "welch_p", "goal_rate"):
+            d.pop(k)
+        d["holm_p"] = d.pop("welch_p_holm")
+        d.update(holm_rejects=bool(d["holm_p"] < ALPHA), read_outs_so_far=len(family))
+    return family
 
 
 def which_method_rows(rows, last: int = LAST) -> list:
@@ -148,28 +178,39 @@ def prefix_check(budget_results, short_results, episodes: int) -> dict:
             "identical": bool(out) and all(v == 0.0 for v in out.values())}
 
 
+def _label(comparison, method, baseline):
+    """A comparison as a reader says it: "HTRON - Gaussian (ppo)", "PPO (Cauchy) - PPO"."""
+    if comparison.endswith("gaussian"):
+        return f"HTRON - best Gaussian ({registry.get(baseline).short_label})"
+    return f"{registry.get(method).short_label} - {registry.get(baseline).short_label}"
+
+
 def markdown(diffs) -> str:
-    """The differences as a table (return and goal rate side by side), under a caption that
-    says what its intervals, "resolves" and Holm's p are."""
+    """The differences as a table (return and goal rate side by side) with amendment 14's words,
+    under a caption that says what its intervals, margins and p-values are."""
     n = len(diffs)
-    lines = [f"HTRON minus the other method: difference of seed means [95 % Welch t-interval over seeds, per "
-             f"read-out] (resolves: the smallest true difference a 5 % two-sided Welch test detects with 80 % "
-             f"power); Holm p: the Welch p-value adjusted over all {n} read-outs (family-wise 5 %: * when <= 0.05). "
-             "The best Gaussian is chosen on the held-out tuning seeds 100-105.", "",
-             "| cell | read | comparison | return: HTRON - other [95 % CI] (resolves) | Holm p | "
-             "goal rate: HTRON - other [95 % CI] (resolves) | Holm p |", "|---|---|---|---|---|---|---|"]
+    size = diffs[0]["family_size"] if diffs else 0
+    lines = [f"First method minus the other: difference of seed means [95 % Welch t-interval over seeds] "
+             f"(resolves: the smallest true difference a 5 % two-sided Welch test detects with 80 % power). "
+             f"Words (amendment 14): \"different\" when the Welch p, Holm-adjusted over the declared family of "
+             f"{size} read-outs ({n} read so far; the others count as p = 1), is below 0.05; \"equivalent within "
+             "+-m\" when the TOST p, adjusted alike, is below 0.05 (m: 5 goal-rate points; 5 % of the cell's "
+             "planner-minus-random return); \"undetermined\" otherwise; no claim where both arms' goal rate is "
+             "0 (or 1) in every seed. The best Gaussian is chosen on the held-out tuning seeds 100-105.", "",
+             "| cell | read | comparison | return: difference [95 % CI] (resolves) | return: words | "
+             "goal rate: difference [95 % CI] (resolves) | goal rate: words |", "|---|---|---|---|---|---|---|"]
     rows = {}
     for d in diffs:
-        rows.setdefault((d["cell"], d["read"], d["comparison"], d["baseline"]), {})[d["metric"]] = d
-    for (cell, read, comparison, baseline), m in rows.items():
+        rows.setdefault((d["cell"], d["read"], d["comparison"], d["method"], d["baseline"]), {})[d["metric"]] = d
+    for (cell, read, comparison, method, baseline), m in rows.items():
         def fmt(d, scale, digits):
             return (f"{scale * d['diff']:+.{digits}f} [{scale * d['low']:+.{digits}f}, {scale * d['high']:+.{digits}f}]"
                     f" ({scale * d['resolvable']:.{digits}f})")
-        def holm_p(d):
-            return f"{d['holm_p']:.2g}" + (" *" if d["holm_rejects"] else "")
-        lines.append(f"| {cell} | {read} | {comparison.replace('gaussian', f'Gaussian ({baseline})')} | "
-                     f"{fmt(m['return'], 1, 1)} | {holm_p(m['return'])} | {fmt(m['goal rate'], 100, 1)} pp | "
-                     f"{holm_p(m['goal rate'])} |")
+
+        def said(d, scale):
+            return d["words"].replace(f"+-{d['margin']:g}", f"+-{scale * d['margin']:.3g}") if d["margin"] else d["words"]
+        lines.append(f"| {cell} | {read} | {_label(comparison, method, baseline)} | {fmt(m['return'], 1, 1)} | "
+                     f"{said(m['return'], 1)} | {fmt(m['goal rate'], 100, 1)} pp | {said(m['goal rate'], 100)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -180,25 +221,25 @@ def plot(diffs, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = list(dict.fromkeys((d["cell"], d["read"], d["comparison"], d["baseline"]) for d in diffs))
+    labels = list(dict.fromkeys((d["cell"], d["read"], d["comparison"], d["method"], d["baseline"]) for d in diffs))
     fig, axes = plt.subplots(1, 2, figsize=(13, 0.38 * len(labels) + 1.6), sharey=True)
     for ax, (_, metric), scale in zip(axes, METRICS, (1, 100)):
         for y, key in enumerate(labels):
-            d = next(x for x in diffs if (x["cell"], x["read"], x["comparison"], x["baseline"]) == key
+            d = next(x for x in diffs if (x["cell"], x["read"], x["comparison"], x["method"], x["baseline"]) == key
                      and x["metric"] == metric)
-            color = {"htron - reinforce": "tab:red", "htron - sac": "tab:cyan"}.get(d["comparison"], "tab:blue")
+            color = registry.get(d["baseline"]).color if d["method"] == "htron" else "tab:gray"
             ax.errorbar(scale * d["diff"], y, xerr=[[scale * (d["diff"] - d["low"])], [scale * (d["high"] - d["diff"])]],
                         fmt="o", color=color, capsize=3)
         ax.axvline(0, color="black", lw=0.8)
-        ax.set_xlabel(f"HTRON minus other, {metric}" + (" (percentage points)" if scale == 100 else ""))
+        ax.set_xlabel(f"first minus other, {metric}" + (" (percentage points)" if scale == 100 else ""))
         ax.grid(alpha=0.3)
     axes[0].set_yticks(range(len(labels)))
-    axes[0].set_yticklabels([f"{c} {r}: HTRON - {'best Gaussian, ' if k.endswith('gaussian') else ''}{b}"
-                             for c, r, k, b in labels], fontsize=8)
+    axes[0].set_yticklabels([f"{c} {r}: {_label(k, m, b)}" for c, r, k, m, b in labels], fontsize=8)
     axes[0].invert_yaxis()
-    n = max(d["n_htron"] for d in diffs)
-    fig.suptitle(f"The verdict at {n} seeds: HTRON minus the best Gaussian baseline (blue; chosen on held-out "
-                 "seeds), minus Reinforce (red) and minus SAC (cyan), differences of seed means, 95 % Welch intervals", fontsize=10)
+    n = max(d["n_method"] for d in diffs)
+    fig.suptitle(f"The verdict at {n} seeds: HTRON minus the best Gaussian baseline (chosen on held-out seeds), minus "
+                 "Reinforce and minus each added method (the other's colour); Cauchy minus Gaussian pairs (grey); "
+                 "differences of seed means, 95 % Welch intervals", fontsize=9)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
