@@ -15,6 +15,8 @@ from experiments.common.budget import gradient_steps
 from experiments.common.provenance import atomic_savefig, atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 from experiments.common.stats import mean_ci95, smooth
 from experiments.common.which_method import which_method
+from experiments.paper.policies import FILE as POLICIES
+from experiments.paper.policies import save as save_policies
 from experiments.paper.settings import SCENARIO_TITLES, SCENARIOS, env_config, out_dir, settings, sigma_for, target_name
 from experiments.paper.train_all import default_jobs, train_all
 from experiments.sweeps.runner import per_episode
@@ -154,7 +156,8 @@ def figure_curves(figure, quick, jobs=None, preset="literal", backend="c", with_
         rows_by_seed = [row for sc in SCENARIOS for row in seed_rows(
             [r for (_, s), r in results.items() if s == sc], 20, scenario=sc, budget="1x")]
         atomic_write_csv(os.path.join(folder, "which_method.csv"), which_method(rows_by_seed, 20))
-        outputs.append("which_method.csv")
+        save_policies(folder, results)  # Table 1 and Fig. 4 evaluate them on any machine (experiments/paper/policies.py)
+        outputs += ["which_method.csv", POLICIES]
     s = settings(quick)
     spec = next(iter(results.values())).spec
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(

@@ -10,9 +10,9 @@ import jax
 import numpy as np
 
 from experiments.common.provenance import atomic_savefig, atomic_write_json, manifest
+from experiments.paper.policies import fig2_runs
 from experiments.paper.settings import COLORS, LABELS, METHODS, PLANNERS, SCENARIO_TITLES, SCENARIOS, out_dir, \
     scenario_env, trainer_for
-from experiments.paper.train_all import train_all
 from htron_jax.rollout import from_planner, from_policy, trajectories
 
 EPISODE_RNG = 30_000
@@ -68,7 +68,7 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
 
     t0 = time.time()
     engine = []  # how its programs ran, for the manifest
-    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append)
+    results, policies_from = fig2_runs(quick, jobs, preset, backend, engine_fn=engine.append)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6))
     rng = jax.random.PRNGKey(EPISODE_RNG)
     for ax, scenario in zip(axes, SCENARIOS):
@@ -97,7 +97,7 @@ def fig4(quick, jobs=None, preset="literal", backend="c"):
     atomic_savefig(fig, os.path.join(folder, "fig4.png"), dpi=110)
     plt.close(fig)
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "fig4", "quick": quick, "preset": preset, "backend": backend, "policies_from": "fig2 sweeps, seed 0", "episode_rng": EPISODE_RNG,
+        config={"target": "fig4", "quick": quick, "preset": preset, "backend": backend, "policies_from": f"{policies_from}, seed 0", "episode_rng": EPISODE_RNG,
                 "actions": "policy mean, project_inf_norm onto the action bound; planners as they act"},
         seeds=[0], wall_time_s=time.time() - t0, engine=engine, outputs=["fig4.png"]))
     print(f"wrote {folder}/fig4.png")

@@ -25,9 +25,9 @@ from experiments.common.budget import gradient_steps
 from experiments.common.outcomes import END_STATES, end_distance_frac, end_states
 from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
 from experiments.common.stats import cluster_bootstrap_rate, mean_ci95, wilson_ci95
+from experiments.paper.policies import fig2_runs
 from experiments.paper.settings import (LABELS, PLANNERS, SCENARIOS, figure_methods, out_dir, scenario_env, settings,
                                         target_name, trainer_for)
-from experiments.paper.train_all import train_all
 from htron_jax.rollout import episode_metrics, from_planner, from_policy, reset_episodes, run_episodes, xy_of
 
 
@@ -241,8 +241,7 @@ def table1(quick, jobs=None, preset="literal", backend="c", with_added=False):
     """Table 1 of Fig. 2's policies (the paper's six; `with_added`: the added methods too)."""
     t0 = time.time()
     engine = []  # how its programs ran, for the manifest
-    results = train_all("fig2", quick, jobs=jobs, preset=preset, backend=backend, engine_fn=engine.append,
-                        with_added=with_added)
+    results, policies_from = fig2_runs(quick, jobs, preset, backend, with_added, engine.append)
     methods = figure_methods("fig2", with_added)
     s = settings(quick)
     rows, counts = [], []
@@ -269,7 +268,7 @@ def table1(quick, jobs=None, preset="literal", backend="c", with_added=False):
     atomic_write_text(os.path.join(folder, "table1.md"), table_markdown(rows))
     atomic_write_text(os.path.join(folder, "end_states.md"), end_states_markdown(rows))
     atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"target": "table1", "with_added": with_added, "methods": list(methods), "quick": quick, "preset": preset, "backend": backend, "policies_from": "fig2 sweeps (sigma 0.25)",
+        config={"target": "table1", "with_added": with_added, "methods": list(methods), "quick": quick, "preset": preset, "backend": backend, "policies_from": policies_from,
                 "episodes_per_seed": s["eval_episodes_per_seed"],
                 "eval_episodes": "every row on the same episodes: seed s's policy and every planner on the resets "
                                  "of PRNGKey(10000 + s) (table1.eval_key)",
