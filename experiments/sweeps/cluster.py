@@ -21,6 +21,7 @@ from typing import Callable, Optional
 
 from experiments.common.portable_compile import pool_threads
 from experiments.sweeps import process, runner, thread_pool  # modules: their functions are read at each call
+from experiments.sweeps.progress import ProgramLog
 
 ADDRESS_ENV = "DASK_SCHEDULER_ADDRESS"  # Dask's own name for it (dask.config's scheduler-address)
 CONNECT_TIMEOUT = "30s"
@@ -96,12 +97,16 @@ def run_on_cluster(tasks, address: str):
         bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep", file=sys.stderr,
                    dynamic_ncols=True, desc=f"dask ({resources['workers']} workers)")
         units = {f.key: t.num_updates * t.episodes_per_update for f, t in zip(futures, tasks)}
+        log = ProgramLog(tasks, resources["threads"], write=lambda line: tqdm.write(line, file=sys.stderr))
         done = {}
         try:
             for future in as_completed(futures):
                 done[future.key] = future.result()  # re-raises the task's error (a config error names its field)
                 bar.update(units[future.key])
                 bar.set_postfix_str(name_of[future.key][:40])
+                runs = done[future.key][0]  # a run restored whole from its checkpoint trained nothing now
+                loaded = all(r.resumed_from >= r.spec.num_updates for r in runs)
+                log.finished(name_of[future.key], 0.0 if loaded else max((r.wall_time_s for r in runs), default=0.0))
         except BaseException:
             client.cancel(futures)
             raise

@@ -1,5 +1,5 @@
-"""Training programs run a few at a time in threads, under one tqdm bar (the reproduction's
-joint programs and the sweep CLI's cells). Programs share no state, so each gives the numbers
+"""Training programs run a few at a time in threads, under one tqdm bar and one line per program as
+it ends (experiments/sweeps/progress.py; the reproduction's joint programs and the sweep CLI's cells). Programs share no state, so each gives the numbers
 it gives alone; a failure or Ctrl-C stops the others after their current (checkpointed) chunk."""
 
 from __future__ import annotations
@@ -7,7 +7,10 @@ from __future__ import annotations
 import os
 import sys
 import threading
+import time
 from typing import Callable, NamedTuple, Optional
+
+from experiments.sweeps.progress import ProgramLog
 
 
 class Task(NamedTuple):
@@ -34,6 +37,7 @@ def run_in_threads(tasks, jobs: int):
         raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
     bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep",
                dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
+    log = ProgramLog(tasks, jobs, write=lambda line: tqdm.write(line, file=sys.stderr))
     lock, stop, running, rates = threading.Lock(), threading.Event(), [], {}
     cpus, unfinished = os.cpu_count() or 1, [len(tasks)]
 
@@ -54,6 +58,7 @@ def run_in_threads(tasks, jobs: int):
         with lock:
             running.append(task.name)
             bar.set_description(" + ".join(running))
+        started = time.time()
         try:
             result = task.run(progress, physics_threads, stop.is_set)
         finally:
@@ -64,6 +69,7 @@ def run_in_threads(tasks, jobs: int):
                 bar.set_description(" + ".join(running))
         with lock:
             bar.update((task.num_updates - seen["done"]) * task.episodes_per_update)  # restored from a checkpoint
+            log.finished(task.name, time.time() - started)
         return result
 
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="train")
