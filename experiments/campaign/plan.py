@@ -72,6 +72,8 @@ PIECES = (
     # 2. Fig. 2 and Table 1, both presets (Table 1 evaluates Fig. 2's checkpointed policies)
     _paper("fig2", "calibrated", ("results/calibrated/fig2/manifest.json",), 2, 620),
     _paper("table1", "calibrated", ("results/calibrated/table1/manifest.json",), 2, 480),
+    Piece("fig2 calibrated, QUICK", 2, ("experiments.paper", "fig2", "--quick"),
+          ("results/quick/calibrated/fig2/manifest.json",), estimate_s=290),  # the smoke run a newcomer checks
     _paper("fig2", "literal", ("results/fig2/manifest.json",), 2, 620),
     _paper("table1", "literal", ("results/table1/manifest.json",), 2, 360),
     # 3. Fig. 3 and Fig. 4 (Fig. 1: reward surfaces, no training)

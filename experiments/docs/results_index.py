@@ -24,6 +24,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 INDEX_DOC = "docs/results-index.md"
 PENDING = "results/pending.txt"
 SKIP = ("/quick/", "/checkpoints/", "/mjx/")  # smoke runs, resumable state, another engine's tree
+COMMITTED_QUICK = ("results/quick/calibrated/fig2/",)  # the one smoke run committed (a newcomer's check)
 MISSING = "–"
 
 
@@ -34,7 +35,7 @@ def manifest_paths() -> list:
         if path not in paths and _is_manifest(path):
             paths.add(path)
     rel = sorted(os.path.relpath(p, ROOT) for p in paths)
-    return [p for p in rel if not any(s in "/" + p for s in SKIP)]
+    return [p for p in rel if p.startswith(COMMITTED_QUICK) or not any(s in "/" + p for s in SKIP)]
 
 
 def _is_manifest(path: str) -> bool:
