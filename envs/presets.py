@@ -4,30 +4,33 @@
     envs.make("htron_goal", preset="calibrated")   # the reading results/study/ selected
     envs.make("htron_goal", preset="calibrated", n_beams=360)   # explicit options win
 
-A preset is a set of `NavConfig` overrides per scenario; each calibrated value names the rule
-of results/study/protocol.md that chose it (results/study/selection.md has the evidence, and
-tests/test_presets.py checks these values against results/study/selection.json).
+A preset is a set of `NavConfig` overrides per scenario. The calibrated values are the study's
+choices (results/study/selection.md has the evidence and the rules that chose them), kept as
+data in envs/calibrated.json; tests/test_presets.py checks them against results/study/selection.json.
 """
 
 from __future__ import annotations
 
+import json
+import os
+
 from envs.config import SCENARIOS
 
-# The study's learning reading "forward + random layouts" (protocol amendment 3; it passes R4 and
-# R3 on robot v2, results/study/selection.md), applied unchanged to every scenario. Each method's
-# tuned learning rate is in experiments/common/presets.py (ALGO_PRESETS), not an env option.
-_CALIBRATED_READING = {
-    "linear_command": "forward",  # v = (a + 1) / 2 v_max: amendment 3 (R4 fails with reverse allowed)
-    "randomize_start_goal": True,  # start, goal 15-25 m away and heading drawn per episode: amendment 2
-}
+# The calibrated preset: the study's chosen reading and planner axes, as data (calibrated.json says
+# where they come from; `python -m experiments.study take-choices` writes it). Each method's tuned
+# learning rate is the algorithm half (htron_jax/tuned.json), not an env option.
+CALIBRATED_PATH = os.path.join(os.path.dirname(__file__), "calibrated.json")
+
+
+def read_calibrated(path=CALIBRATED_PATH) -> dict:
+    """{scenario: NavConfig overrides} of the calibrated preset."""
+    with open(path, encoding="utf-8") as f:
+        return {scenario: dict(fields) for scenario, fields in json.load(f)["scenarios"].items()}
+
+
 PRESETS = {
     "literal": {scenario: {} for scenario in SCENARIOS},
-    "calibrated": {
-        "goal": dict(_CALIBRATED_READING),  # planner axes: literal heading and 20 m passed R1
-        "obstacles": dict(_CALIBRATED_READING),  # density: none passed R1; the literal one is the least violation
-        # bumps: none passed R1 + R2; 80 is the least violation (the layout axis chose random too)
-        "terrain": {**_CALIBRATED_READING, "terrain_bumps": 80},
-    },
+    "calibrated": read_calibrated(),
 }
 
 

@@ -23,8 +23,9 @@ def test_the_plan_re_makes_every_pending_result_in_the_issues_order():
     orphans = [r for r in ri.pending() if not any(r == c or r.startswith(c.rstrip("/") + "/") for c in covered)]
     assert not orphans, f"pending results that no piece of the campaign re-makes: {orphans}"
     names = [p.name for p in PIECES]
-    assert names.index("the calibrated preset takes the tuning") < names.index("fig2 calibrated")  # tuning first
-    assert names[-1] == "verdict (the six and SAC)" and dict(PIECES[-1].config_has) == {"with_added": True}
+    assert names.index("the calibrated preset takes the reading and the six's rates") < names.index("study tune-added")
+    assert names.index("the calibrated preset takes SAC's rate") < names.index("fig2 calibrated")  # tuning first
+    assert names[-1] == "verdict of the six and SAC" and dict(PIECES[-1].config_has) == {"with_added": True}
 
 
 def _manifest(code_flags=" ".join(ri.PORTABLE_XLA_FLAGS), **extra):

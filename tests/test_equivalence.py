@@ -63,3 +63,26 @@ def test_rliable_report_on_known_scores():
     assert rl_report.normalised([0.0, 5.0, 10.0], 0.0, 10.0).tolist() == [0.0, 0.5, 1.0]
     with pytest.raises(ValueError, match="cell 'terrain'.*not above the random policy's"):
         rl_report.normalised([1.0], 5.0, 5.0, cell="terrain")
+
+
+def test_the_rliable_intervals_are_the_same_bytes_on_every_call():
+    """rliable 1.2.0 resamples with numpy's global RNG (not the random_state it is given): the
+    report seeds it per call. Shown on the library itself, then on ours."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    rng = np.random.default_rng(3)
+    scores = {m: rng.normal(size=(20, 5)) for m in ("a", "b", "c")}
+
+    def library_interval():
+        return rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=200,
+                                          random_state=np.random.RandomState(0))[1]["b"].tobytes()
+
+    assert library_interval() != library_interval()  # the library alone: another interval each call
+    first = rl_report.iqm(scores, reps=200)
+    np.random.seed(123)  # whatever the global state, the same intervals
+    assert rl_report.iqm(scores, reps=200) == first
+    assert rl_report.probability_of_improvement(scores, "a", ["b", "c"], reps=200) == \
+        rl_report.probability_of_improvement(scores, "a", ["b", "c"], reps=200)
+    assert [p.tobytes() for p in rl_report.performance_profiles(scores, [0.0])[1].values()] == \
+        [p.tobytes() for p in rl_report.performance_profiles(scores, [0.0])[1].values()]

@@ -76,30 +76,24 @@ def test_fig2_trains_the_paper_six_and_the_switch_adds_sac_in_its_own_folder(cap
 
 
 def test_calibrated_preset_is_what_the_study_selected():
-    """envs/presets.py and paper.ALGO_PRESETS hold exactly what results/study/ chose: the planner
-    axes per scenario, the chosen learning reading on top, and each method's tuned learning rate."""
+    """envs/calibrated.json and paper.ALGO_PRESETS hold exactly what results/study/ chose: the
+    planner axes per scenario with the chosen learning reading on top, and each method's tuned
+    learning rate with the reading's algorithm fields. A study stage still pending its re-make
+    (results/pending.txt) is checked once it is re-made (experiments/study/tune.py)."""
     import json
+
+    from experiments.study import tune
 
     with open(os.path.join("results", "study", "selection.json")) as f:
         selection = json.load(f)
     if selection["reading"] is None:
         assert "calibrated" not in envs.PRESETS
         return
-    _, env_args, algo_args, _ = next(r for r in READINGS if r[0] == selection["reading"])
-    env_fields = {k: v for k, v in grid.field_types(NavConfig).items() if k != "scenario"}
-    reading = {k: v[0] for k, v in grid.parse_assignments(env_args, env_fields, "--env")}
+    reading, env, algo = tune.calibrated_choices()
+    assert reading == selection["reading"] and set(env) == set(envs.SCENARIOS)
     for scenario in envs.SCENARIOS:
-        assert envs.preset_overrides("calibrated", scenario) == {**selection["planner_axes"][scenario], **reading}
-    if "calibrated" not in paper.ALGO_PRESETS:
-        pytest.skip("the study's tuning has not been run: no calibrated algorithm preset to check")
-    with open(os.path.join("results", "study", "tuning.json")) as f:
-        tuned = json.load(f)
-    assert tuned["reading"] == selection["reading"]
-    with open(os.path.join("results", "study", "tuning_added.json")) as f:  # SAC: amendment 13's tuning
-        added = json.load(f)
-    assert added["reading"] == selection["reading"] and set(added["methods"]) == set(paper.NOT_IN_THE_PAPER)
+        assert envs.preset_overrides("calibrated", scenario) == env[scenario], scenario
+    assert set(paper.ALGO_PRESETS["calibrated"]) == set(paper.COMPARED)
     for method in paper.COMPARED:
-        fields = grid.field_types(make_config(method))
-        algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
-        kept = (added if method in paper.NOT_IN_THE_PAPER else tuned)["methods"][method]["learning_rate"]
-        assert paper.ALGO_PRESETS["calibrated"][method] == {**algo, "learning_rate": kept}, method
+        assert paper.ALGO_PRESETS["calibrated"][method] == algo[method], method
+    assert tune.choices_taken()

@@ -153,36 +153,42 @@ def test_tuning_keeps_an_interior_choice_without_extending(monkeypatch, tmp_path
     assert chosen["htron"]["learning_rate"] == 1e-3 and chosen["ppo"]["learning_rate"] == 3e-4
 
 
-def test_the_calibrated_preset_takes_the_tuning_choices(tmp_path):
-    """take-tuning writes every method's kept rate into the tuned table, and refuses a tuning of
+def test_the_calibrated_preset_takes_the_studys_choices(tmp_path):
+    """take-choices writes the chosen reading on the planner axes (the env half) and every method's
+    kept rate with the reading's algorithm fields (the algorithm half), and refuses a tuning of
     another reading than the selection's, naming both."""
     import json
 
     import pytest
 
+    from envs.presets import read_calibrated
     from experiments.study import tune
     from htron_jax import registry
 
     root = tmp_path / "results" / "quick" / "study"
     root.mkdir(parents=True)
-    reading = "literal"
-    (root / "selection.json").write_text(json.dumps({"reading": reading}))
+    reading = "init pytorch"  # the first quick reading with an algorithm field
+    axes = {"goal": {}, "obstacles": {"n_trees": 10}, "terrain": {"terrain_bumps": 80}}
+    (root / "selection.json").write_text(json.dumps({"reading": reading, "planner_axes": axes}))
     rates = (1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4)
     six = {m: {"learning_rate": lr} for m, lr in zip(registry.names(in_paper=True), rates)}
     (root / "tuning.json").write_text(json.dumps({"reading": reading, "methods": six}))
     (root / "tuning_added.json").write_text(json.dumps({"reading": reading, "methods": {"sac": {"learning_rate": 5e-3}}}))
-    table = tmp_path / "tuned.json"
-    table.write_text(json.dumps({"about": "x", "calibrated": {}}))
+    env_table, algo_table = tmp_path / "calibrated.json", tmp_path / "tuned.json"
+    env_table.write_text(json.dumps({"about": "e", "scenarios": {}}))
+    algo_table.write_text(json.dumps({"about": "x", "calibrated": {}}))
     os_cwd = os.getcwd()
     try:
         os.chdir(tmp_path)
-        tune.take_tuning(quick=True, path=str(table))
-        written = json.loads(table.read_text())
+        tune.take_choices(quick=True, env_path=str(env_table), algo_path=str(algo_table))
+        written = json.loads(algo_table.read_text())
         assert written["about"] == "x" and list(written["calibrated"]) == list(registry.names())
-        assert written["calibrated"]["ppo"] == {"learning_rate": 3e-4}
-        assert registry.read_tuned(str(table))["calibrated"]["sac"] == {"learning_rate": 5e-3}
-        (root / "tuning_added.json").write_text(json.dumps({"reading": "random layouts", "methods": {}}))
-        with pytest.raises(ValueError, match="tuned reading 'random layouts', selection.json chose 'literal'"):
-            tune.take_tuning(quick=True, path=str(table))
+        assert written["calibrated"]["ppo"] == {"network_init": "pytorch", "learning_rate": 3e-4}
+        assert registry.read_tuned(str(algo_table))["calibrated"]["sac"] == {"network_init": "pytorch",
+                                                                              "learning_rate": 5e-3}
+        assert read_calibrated(str(env_table)) == axes and json.loads(env_table.read_text())["reading"] == reading
+        (root / "tuning_added.json").write_text(json.dumps({"reading": "literal", "methods": {}}))
+        with pytest.raises(ValueError, match="tuned reading 'literal', selection.json chose 'init pytorch'"):
+            tune.take_choices(quick=True, env_path=str(env_table), algo_path=str(algo_table))
     finally:
         os.chdir(os_cwd)

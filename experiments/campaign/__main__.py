@@ -48,14 +48,14 @@ def is_done(piece, root=ROOT, code=None) -> bool:
         config = m.get("config", {})
         if any(config.get(k) != v for k, v in piece.config_has):
             return False
-    if piece.takes_tuning:
-        from experiments.study.tune import take_tuning  # JAX-free: reads the study's JSONs
+    if piece.takes_choices:
+        from experiments.study.tune import choices_taken
 
         here = os.getcwd()
         try:
             os.chdir(root)  # the study's paths are relative to the checkout
-            return take_tuning(dry_run=True) == _manifest(root, "htron_jax/tuned.json").get("calibrated")
-        except (OSError, ValueError, AttributeError):
+            return choices_taken()
+        except (OSError, ValueError, KeyError):
             return False
         finally:
             os.chdir(here)

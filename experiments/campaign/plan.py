@@ -33,7 +33,7 @@ class Piece:
     estimate_s: float = 600.0
     prune: tuple = ()  # folders whose sub-folders holding a stale manifest are removed when it lands
     retire: tuple = ()  # committed results that no command re-makes any more: removed when it lands
-    takes_tuning: bool = False  # done when htron_jax/tuned.json holds the study's choices
+    takes_choices: bool = False  # done when envs/calibrated.json and htron_jax/tuned.json hold the study's choices
     config_has: tuple = ()  # (key, value) pairs its manifest's config must hold
 
     def paths(self) -> tuple:
@@ -42,6 +42,12 @@ class Piece:
 
 def _study(stage, manifests, estimate_s, **kw):
     return Piece(f"study {stage}", 1, ("experiments.study", stage), manifests, ("results/study",), estimate_s, **kw)
+
+
+def _take_choices(what, manifests):
+    """The calibrated preset takes what the study's re-made stages chose (experiments/study/tune.py)."""
+    return Piece(f"the calibrated preset takes {what}", 1, ("experiments.study", "take-choices"), manifests,
+                 ("envs/calibrated.json", "htron_jax/tuned.json"), 5, takes_choices=True)
 
 
 def _paper(target, preset, manifests, step, estimate_s, *extra):
@@ -56,6 +62,8 @@ def _bench(module, out, estimate_s, *extra):
 
 STUDY = "results/study"
 SCAN = "results/bench/obstacle_scan"
+VERDICT = ("experiments.verdict",)
+SLICES = "results/verdict/slices"
 SIX = ("--methods", "htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy")
 PIECES = (
     # 1. the study, its tuning under amendment 14 (a), and the calibrated preset taking the choices
@@ -65,10 +73,10 @@ PIECES = (
            prune=(f"{STUDY}/learnability",)),
     _study("select", (f"{STUDY}/manifest_select.json",), 5, retire=(f"{STUDY}/manifest_all.json",)),
     _study("tune", (f"{STUDY}/manifest_tune.json",), 600, prune=(f"{STUDY}/tuning",)),
+    _take_choices("the reading and the six's rates", (f"{STUDY}/manifest_select.json", f"{STUDY}/manifest_tune.json")),
     _study("tune-added", (f"{STUDY}/manifest_tuning_added.json",), 4815, prune=(f"{STUDY}/tuning_added",)),
-    Piece("the calibrated preset takes the tuning", 1, ("experiments.study", "take-tuning"),
-          (f"{STUDY}/manifest_tune.json", f"{STUDY}/manifest_tuning_added.json"), ("htron_jax/tuned.json",), 5,
-          takes_tuning=True),
+    _take_choices("SAC's rate", (f"{STUDY}/manifest_select.json", f"{STUDY}/manifest_tune.json",
+                                 f"{STUDY}/manifest_tuning_added.json")),
     # 2. Fig. 2 and Table 1, both presets (Table 1 evaluates Fig. 2's checkpointed policies)
     _paper("fig2", "calibrated", ("results/calibrated/fig2/manifest.json",), 2, 620),
     _paper("table1", "calibrated", ("results/calibrated/table1/manifest.json",), 2, 480),
@@ -85,8 +93,10 @@ PIECES = (
     # 4. the 10x cells and the verdict of the six (SAC's cells: step 9)
     _paper("budget", "calibrated", ("results/calibrated/budget/manifest.json",), 4, 1320),
     _paper("budget", "literal", ("results/budget/manifest.json",), 4, 1270),
-    Piece("verdict (the six)", 4, ("experiments.verdict", "--without-added"), ("results/verdict/manifest.json",),
-          estimate_s=2880, retire=("results/verdict/readout_manifest.json",)),
+    Piece("verdict slice: the six, every cell and seed", 4, VERDICT + ("--slice", "paper"),
+          (f"{SLICES}/paper_all_seeds_0-19/manifest.json",), estimate_s=2880),
+    Piece("verdict of the six (SAC pending)", 4, VERDICT + ("--assemble",), ("results/verdict/manifest.json",),
+          ("results/verdict",), estimate_s=300, retire=("results/verdict/readout_manifest.json",)),
     # 5. the ablation, the mechanism and the positive control
     Piece("ablation", 5, ("experiments.ablation",), ("results/ablation/manifest.json",), estimate_s=815,
           retire=("results/ablation/readout_manifest.json",)),
@@ -129,9 +139,19 @@ PIECES = (
     _paper("fig2", "literal", ("results/fig2_with_sac/manifest.json",), 8, 4000, "--with-added"),
     _paper("table1", "literal", ("results/table1_with_sac/manifest.json",), 8, 450, "--with-added"),
     dataclasses.replace(_bench("experiments.bench.sac", "results/bench/sac.json", 1255, "--seeds", "0", "1", "2", "3"), step=8),
-    # 9. SAC's verdict cells, last (amendment 14 (e): about 11 h on 2 cores)
-    Piece("verdict (the six and SAC)", 9, ("experiments.verdict",), ("results/verdict/manifest.json",),
-          estimate_s=40000, config_has=(("with_added", True),)),
+    # 9. SAC's verdict cells, last (amendment 14 (e): about 11 h on 2 cores), in slices of at most ~45 min:
+    # 3 seeds of the five 120-episode cells (4 goal-like cells at ~1.9 s and obstacles at ~5.5 s per
+    # seed-update, two programs at a time), 2 seeds of the 1,200-episode budget cell (one program)
+    *(Piece(f"verdict slice: SAC, 120-episode cells, seeds {a}-{b}", 9,
+            VERDICT + ("--slice", "added", "--cells", "120", "--seeds", f"{a}-{b}"),
+            (f"{SLICES}/added_120_seeds_{a}-{b}/manifest.json",), estimate_s=2400)
+      for a, b in ((0, 2), (3, 5), (6, 8), (9, 11), (12, 14), (15, 17), (18, 19))),
+    *(Piece(f"verdict slice: SAC, budget cell, seeds {a}-{a + 1}", 9,
+            VERDICT + ("--slice", "added", "--cells", "budget", "--seeds", f"{a}-{a + 1}"),
+            (f"{SLICES}/added_budget_seeds_{a}-{a + 1}/manifest.json",), estimate_s=2700)
+      for a in range(0, 20, 2)),
+    Piece("verdict of the six and SAC", 9, VERDICT + ("--assemble",), ("results/verdict/manifest.json",),
+          ("results/verdict",), estimate_s=300, config_has=(("with_added", True),)),
 )
 
 

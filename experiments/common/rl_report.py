@@ -5,12 +5,28 @@ and performance profiles. Our code only normalises and arranges the scores."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
 REPS = 10_000  # bootstrap resamples, declared in the amendment
 SEED = 0
+
+
+@contextlib.contextmanager
+def numpy_seeded(seed: int):
+    """numpy's global RNG seeded for the block and restored after: rliable 1.2.0's
+    StratifiedBootstrap draws its resamples with `np.random.choice` (update_indices), not from the
+    `random_state` it is given, so without this the same scores give other intervals on every call
+    (measured; tests/test_equivalence.py)."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
 
 
 def normalised(returns, random_return: float, planner_return: float, cell: str = ""):
@@ -26,8 +42,9 @@ def normalised(returns, random_return: float, planner_return: float, cell: str =
 def iqm(scores: dict, reps: int = REPS, seed: int = SEED) -> dict:
     """{method: (IQM, low, high)} of `scores` {method: [runs, cells]}: rliable's stratified bootstrap
     (runs resampled within each cell), 95 % percentile intervals."""
-    point, interval = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps,
-                                                 random_state=np.random.RandomState(seed))
+    with numpy_seeded(seed):
+        point, interval = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps,
+                                                     random_state=np.random.RandomState(seed))
     return {m: (float(point[m][0]), float(interval[m][0, 0]), float(interval[m][1, 0])) for m in scores}
 
 
@@ -35,12 +52,14 @@ def probability_of_improvement(scores: dict, method: str, others, reps: int = RE
     """{other: (P(method > other), low, high)}: rliable's probability of improvement over the cells,
     with its stratified-bootstrap 95 % interval."""
     pairs = {other: (scores[method], scores[other]) for other in others}
-    point, interval = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps,
-                                                 random_state=np.random.RandomState(seed))
+    with numpy_seeded(seed):
+        point, interval = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps,
+                                                     random_state=np.random.RandomState(seed))
     return {o: (float(np.ravel(point[o])[0]), float(np.ravel(interval[o])[0]), float(np.ravel(interval[o])[-1]))
             for o in others}
 
 
-def performance_profiles(scores: dict, taus):
+def performance_profiles(scores: dict, taus, seed: int = SEED):
     """({method: fraction of runs with score > tau}, {method: its 95 % interval}) over `taus`."""
-    return rly.create_performance_profile(scores, np.asarray(taus, float))
+    with numpy_seeded(seed):
+        return rly.create_performance_profile(scores, np.asarray(taus, float))

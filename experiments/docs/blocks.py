@@ -154,7 +154,10 @@ REPRODUCE_RUNS = (  # (make target, manifest): the wall times of `make reproduce
     ("make reproduce-verdict", "results/verdict/manifest.json"),
     ("make reproduce-sigma", "results/sigma/manifest.json"),
     ("make study-tune-added", "results/study/manifest_tuning_added.json"),
-    ("make study", "results/study/manifest_all.json"),
+    # `make study` in its stages, as the re-make runs them (python -m experiments.study STAGE)
+    ("make study (planners)", "results/study/manifest_planners.json"),
+    ("make study (learning)", "results/study/manifest_learning.json"),
+    ("make study (tune)", "results/study/manifest_tune.json"),
 )
 BENCH_RUNS = (
     ("make bench-env", "results/bench/env.json"), ("make bench-train", "results/bench/train.json"),

@@ -6,7 +6,7 @@
     python -m experiments.study select        # apply the rules; writes selection.json and .md
     python -m experiments.study tune          # every method's learning rate in the chosen reading (amendment 14 (a))
     python -m experiments.study tune-added    # the same for the methods that are not the paper's (SAC)
-    python -m experiments.study take-tuning   # the calibrated preset takes the choices (htron_jax/tuned.json)
+    python -m experiments.study take-choices  # the calibrated preset takes the reading and the learning rates
     python -m experiments.study all           # the five in order (make study; QUICK=1 for --quick)
 
 Every stage writes CSVs, PNGs and a manifest under `results/study/` (`results/quick/study/` with
@@ -202,7 +202,7 @@ def stage_select(quick, backend="c"):
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m experiments.study", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "tune", "tune-added", "take-tuning",
+    p.add_argument("stage", choices=["planners", "learning", "learnability", "select", "tune", "tune-added", "take-choices",
                                       "all"])
     p.add_argument("--quick", action="store_true", help="tiny sizes under results/quick/study: a smoke test")
     p.add_argument("--jobs", type=int, default=None, help="training programs at once (default: min(4, CPUs))")
@@ -232,8 +232,8 @@ def main(argv=None):
         tune.stage_tune_chosen(args.quick, args.jobs, args.backend)
     if args.stage == "tune-added":  # not in `all`: the six's tuning is kept as selected (amendment 12)
         tune.stage_tune_chosen(args.quick, args.jobs, args.backend, added=True)
-    if args.stage == "take-tuning":  # the calibrated preset takes the choices: htron_jax/tuned.json
-        tune.take_tuning(args.quick, args.backend)
+    if args.stage == "take-choices":  # the calibrated preset takes the choices (envs/calibrated.json, htron_jax/tuned.json)
+        tune.take_choices(args.quick, args.backend)
     if args.stage == "all":  # the end-to-end time that bench-reproduce reports
         write_manifest(settings(args.quick, args.backend)["root"], "all", {"loaded": loaded, "from_scratch": not loaded},
                        list(range(100, 106)), t0, ["manifest_planners.json", "manifest_learning.json",

@@ -166,40 +166,84 @@ def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
     return stage_tune(s, (label, env_args, algo_args), jobs)
 
 
-def take_tuning(quick=False, backend="c", path=registry.TUNED_PATH, dry_run=False):
-    """The calibrated preset takes the tuning's choices (amendment 14 (a)): each method's kept
-    learning rate, with the chosen reading's algorithm fields, written to htron_jax/tuned.json
-    (data: no training-code digest moves). Reads selection.json, tuning.json and tuning_added.json;
-    returns the calibrated fields (`dry_run`: without writing them)."""
+def _made_today(root, stage, quick) -> bool:
+    """Whether the study stage's manifest (manifest_<stage>.json) is today's: fresh in the results
+    index (a --quick smoke run: present). A stage still pending its re-make is not taken yet."""
+    from experiments.docs import results_index
+
+    path = os.path.join(root, f"manifest_{stage}.json")
+    if quick or not os.path.exists(path):
+        return quick
+    with open(path) as f:
+        return results_index.status(json.load(f), results_index.today()) == "fresh"
+
+
+def calibrated_choices(quick=False, backend="c") -> tuple:
+    """(reading, env half {scenario: NavConfig overrides}, algorithm half {method: config fields})
+    of the calibrated preset as the study chose them: selection.json's planner axes and reading,
+    and each method's kept learning rate from tuning.json and tuning_added.json (amendment 14 (a)).
+    Only stages that today's code made are taken; a stage pending its re-make keeps the preset's
+    current values, so the preset never mixes a new choice with a stale one of the same half."""
+    from envs.config import NavConfig
+    from envs.presets import read_calibrated
     from experiments.sweeps import grid
     from htron_jax.train import make_config
 
     root = protocol.settings(quick, backend)["root"]
+    env, algo = read_calibrated(), {m: dict(f) for m, f in registry.read_tuned().get("calibrated", {}).items()}
     with open(os.path.join(root, "selection.json")) as f:
-        label = json.load(f)["reading"]
+        selection = json.load(f)
+    label = selection["reading"]
     if label is None:
-        raise ValueError(f"take-tuning: {root}/selection.json chose no reading, so there is no calibrated preset to take")
-    _, _, algo_args, _ = next(r for r in protocol.readings(quick) if r[0] == label)
-    kept = {}
-    for stem in ("tuning", "tuning_added"):
+        raise ValueError(f"take-choices: {root}/selection.json chose no reading, so there is no calibrated preset")
+    _, env_args, algo_args, _ = next(r for r in protocol.readings(quick) if r[0] == label)
+    if _made_today(root, "select", quick):
+        env_fields = {k: v for k, v in grid.field_types(NavConfig).items() if k != "scenario"}
+        reading = {k: v[0] for k, v in grid.parse_assignments(env_args, env_fields, "--env")}
+        env = {scenario: {**axes, **reading} for scenario, axes in selection["planner_axes"].items()}
+    for stem, stage, methods in (("tuning", "tune", registry.names(in_paper=True)),
+                                 ("tuning_added", "tuning_added", registry.names(in_paper=False))):
+        if not _made_today(root, stage, quick):
+            continue
         with open(os.path.join(root, f"{stem}.json")) as f:
             tuning = json.load(f)
         if tuning["reading"] != label:
-            raise ValueError(f"take-tuning: {root}/{stem}.json tuned reading {tuning['reading']!r}, "
+            raise ValueError(f"take-choices: {root}/{stem}.json tuned reading {tuning['reading']!r}, "
                              f"selection.json chose {label!r}: re-run its tuning")
-        kept.update({m: c["learning_rate"] for m, c in tuning["methods"].items()})
-    missing = [m for m in registry.names() if m not in kept]
-    if missing:
-        raise ValueError(f"take-tuning: no tuning for {missing} in {root}/tuning*.json")
-    calibrated = {}
-    for method in registry.names():
-        fields = grid.field_types(make_config(method))
-        algo = {k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")}
-        calibrated[method] = {**algo, "learning_rate": kept[method]}
+        missing = [m for m in methods if m not in tuning["methods"]]
+        if missing:
+            raise ValueError(f"take-choices: no tuning for {missing} in {root}/{stem}.json")
+        for method in methods:
+            fields = grid.field_types(make_config(method))
+            algo[method] = {**{k: v[0] for k, v in grid.parse_assignments(algo_args, fields, "--algo")},
+                            "learning_rate": tuning["methods"][method]["learning_rate"]}
+    return label, env, {m: algo[m] for m in registry.names() if m in algo}
+
+
+def take_choices(quick=False, backend="c", env_path=None, algo_path=None, dry_run=False) -> tuple:
+    """The calibrated preset takes the study's choices: envs/calibrated.json (the env half) and
+    htron_jax/tuned.json (the algorithm half) rewritten from calibrated_choices (data: no
+    training-code digest moves). Returns (reading, env, algo); `dry_run`: without writing."""
+    from envs.presets import CALIBRATED_PATH
+
+    env_path, algo_path = env_path or CALIBRATED_PATH, algo_path or registry.TUNED_PATH
+    label, env, algo = calibrated_choices(quick, backend)
     if dry_run:
-        return calibrated
-    with open(path, encoding="utf-8") as f:
-        about = json.load(f)["about"]
-    atomic_write_text(path, json.dumps({"about": about, "calibrated": calibrated}, indent=2) + "\n")
-    print(f"wrote {os.path.relpath(path)}: " + ", ".join(f"{m} {c['learning_rate']:g}" for m, c in calibrated.items()))
-    return calibrated
+        return label, env, algo
+    with open(env_path, encoding="utf-8") as f:
+        env_about = json.load(f)["about"]
+    with open(algo_path, encoding="utf-8") as f:
+        algo_about = json.load(f)["about"]
+    atomic_write_text(env_path, json.dumps({"about": env_about, "reading": label, "scenarios": env}, indent=2) + "\n")
+    atomic_write_text(algo_path, json.dumps({"about": algo_about, "calibrated": algo}, indent=2) + "\n")
+    print(f"calibrated preset: reading {label!r}; " + ", ".join(f"{m} {c['learning_rate']:g}" for m, c in algo.items()))
+    return label, env, algo
+
+
+def choices_taken(quick=False, backend="c") -> bool:
+    """Whether envs/calibrated.json and htron_jax/tuned.json hold the study's choices now (those
+    of the stages today's code made)."""
+    from envs.presets import read_calibrated
+
+    _, env, algo = calibrated_choices(quick, backend)
+    return read_calibrated() == env and registry.read_tuned().get("calibrated") == algo

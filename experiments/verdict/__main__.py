@@ -28,7 +28,7 @@ from experiments.paper.settings import checkpoint_dir
 from experiments.sweeps.programs import run_joint_programs
 from experiments.verdict import cells as c
 from experiments.common.rows import load_rows
-from experiments.verdict import readout, rl
+from experiments.verdict import readout, rl, slices
 from experiments.verdict.scales import cell_scales
 
 OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv", "rl_report.csv", "rl_report.md",
@@ -43,7 +43,26 @@ def parse_args(argv=None):
                    help="train nothing: recompute the tables from the folder's per_seed.csv")
     p.add_argument("--without-added", action="store_true",
                    help="the paper's six only: the methods added by amendments (SAC) are left out, pending")
-    return p.parse_args(argv)
+    p.add_argument("--slice", choices=slices.GROUPS, default=None,
+                   help="train one slice (experiments/verdict/slices.py): this group of methods, --cells, --seeds")
+    p.add_argument("--cells", choices=slices.CELL_SETS, default="all", help="a slice's cells (default all)")
+    p.add_argument("--seeds", default=None, help="a slice's seeds, first-last (default: every verdict seed)")
+    p.add_argument("--assemble", action="store_true", help="write the verdict from the folder's slices")
+    args = p.parse_args(argv)
+    if sum([args.readout_only, args.assemble, args.slice is not None]) > 1:
+        p.error("--readout-only, --assemble and --slice are three ways to run: give one")
+    if args.seeds is not None:
+        first, _, last = args.seeds.partition("-")
+        size = c.QUICK if args.quick else c.FULL
+        try:
+            args.seeds = tuple(range(int(first), int(last or first) + 1))
+        except ValueError:
+            p.error(f"--seeds must be first-last, got {args.seeds!r}")
+        if not args.seeds or not set(args.seeds) <= set(size["seeds"]):
+            p.error(f"--seeds must lie in the verdict's seeds {size['seeds'][0]}-{size['seeds'][-1]}, got {args.seeds}")
+    if args.slice is None and (args.seeds is not None or args.cells != "all"):
+        p.error("--seeds and --cells choose a slice: give --slice too")
+    return args
 
 
 def load_scales(path) -> dict:
@@ -106,36 +125,59 @@ def main(argv=None):
     except (ValueError, OSError) as e:
         sys.exit(f"python -m experiments.verdict: {e}")
     size = c.QUICK if args.quick else c.FULL
+    config = {"protocol": "results/study/protocol.md (amendments 8, 10, 13 and 14)", "quick": args.quick,
+              "jobs": args.jobs, "backend": args.backend, "last_episodes": size["last"], "sigma": c.SIGMA,
+              "preset": c.PRESET}
+    if args.assemble:
+        return finish(folder, size, slices.assemble(folder, cells, size, write_outputs(args.quick, size), config))
+    if args.slice is not None:
+        cells = slices.slice_cells(cells, args.slice, args.cells, args.seeds or size["seeds"])
     engine = []  # how its programs ran, for the manifest
     by_program = run_joint_programs(c.programs_of(cells), checkpoint_dir(), args.jobs, engine_fn=engine.append)
     results = c.cell_results(cells, by_program)
-
+    if args.slice is not None:
+        out = slices.write_slice(folder, slices.name_of(args.slice, args.cells, args.seeds or size["seeds"]), cells,
+                                 results, size, engine, by_program, t0, config)
+        print(f"wrote {out}/ in {time.time() - t0:.0f} s")
+        return None
     check = readout.prefix_check(results["budget"], results["fig2/goal"], size["updates"])
     rows = [row for cell in cells for row in readout.per_seed_rows(cell, results[cell.name], size["last"])]
-    scale_rows = cell_scales(cells, args.quick)  # amendment 14 (f): random policy and planners per cell
-    scales = {r["cell"]: r for r in scale_rows}
-    md = write_tables(folder, rows, check, size["last"], scales)
-    atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
-    atomic_write_csv(os.path.join(folder, "scales.csv"), scale_rows)
-    atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
-        config={"protocol": "results/study/protocol.md (amendments 8, 10, 13 and 14)", "quick": args.quick,
-                "jobs": args.jobs, "with_added": not args.without_added,
-                "methods": list(dict.fromkeys(s.method for cell in cells for s in cell.specs)),
-                "backend": args.backend, "last_episodes": size["last"], "sigma": c.SIGMA, "preset": c.PRESET,
-                "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
-                                      "run_keys": {s.method: s.key() for s in cell.specs},
-                                      "env_overrides": dict(cell.specs[0].env_overrides),
-                                      "algo_overrides": {s.method: dict(s.algo_overrides) for s in cell.specs}}
-                          for cell in cells}},
-        seeds=size["seeds"], wall_time_s=time.time() - t0, engine=engine, prefix_check=check,
-        train_wall_time_s={name: round(r[0].wall_time_s, 2) for name, r in by_program.items()},
-        resumed_updates={name: r[0].resumed_from for name, r in by_program.items()},
-        outputs=["per_seed.csv", "scales.csv", *OUTPUTS]))
+    md = write_outputs(args.quick, size)(folder, cells, rows, check, t0, {**config, "with_added": not args.without_added},
+                                         engine=engine,
+                                         train_wall_time_s={n: round(r[0].wall_time_s, 2) for n, r in by_program.items()},
+                                         resumed_updates={n: r[0].resumed_from for n, r in by_program.items()})
+    return finish(folder, size, md)
+
+
+def write_outputs(quick, size):
+    """The writer of a verdict folder from its per-seed rows, for an uncut run and an assembled one:
+    the cells' scales (amendment 14 (f)), the tables, per_seed.csv, scales.csv and manifest.json."""
+    def write(folder, cells, rows, check, t0, config, **record):
+        scale_rows = cell_scales(cells, quick)  # a random policy and the planners per cell
+        md = write_tables(folder, rows, check, size["last"], {r["cell"]: r for r in scale_rows})
+        atomic_write_csv(os.path.join(folder, "per_seed.csv"), rows)
+        atomic_write_csv(os.path.join(folder, "scales.csv"), scale_rows)
+        atomic_write_json(os.path.join(folder, "manifest.json"), manifest(
+            config={**config, "methods": list(dict.fromkeys(s.method for cell in cells for s in cell.specs)),
+                    "cells": {cell.name: {"reading": cell.reading, "scenario": cell.scenario, "reads": dict(cell.reads),
+                                          "run_keys": {s.method: s.key() for s in cell.specs},
+                                          "env_overrides": dict(cell.specs[0].env_overrides),
+                                          "algo_overrides": {s.method: dict(s.algo_overrides) for s in cell.specs}}
+                              for cell in cells}},
+            seeds=size["seeds"], wall_time_s=time.time() - t0, prefix_check=check,
+            outputs=["per_seed.csv", "scales.csv", *OUTPUTS], **record))
+        return md, check
+
+    return write
+
+
+def finish(folder, size, written):
+    md, check = written
     print(md)
     if not check["identical"]:
         print(f"WARNING: the 10x runs' first {size['updates']} episodes differ from the 1x cell: {check}; "
               "the budget cell's 1x/3x reads are flagged FAILED in differences.csv", file=sys.stderr)
-    print(f"wrote {folder}/ in {time.time() - t0:.0f} s")
+    print(f"wrote {folder}/")
     report(folder)
 
 

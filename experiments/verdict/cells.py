@@ -59,7 +59,9 @@ def programs_of(cells) -> dict:
     alone = set(registry.names(in_paper=False))
     programs = {}
     for cell in cells:
-        programs[cell.name] = [s for s in cell.specs if s.method not in alone]
+        paper = [s for s in cell.specs if s.method not in alone]
+        if paper:  # a slice of the added methods alone has none
+            programs[cell.name] = paper
         programs.update({f"{cell.name} ({s.method})": [s] for s in cell.specs if s.method in alone})
     return programs
 
