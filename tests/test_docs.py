@@ -176,3 +176,15 @@ def test_each_page_opens_with_a_three_line_summary():
                                                                  for l in head[2:5]) and head[5] == ""):
             bad.append(rel)
     assert not bad, f"pages without a title and a three-line summary: {bad}"
+
+
+def test_the_prose_names_the_reading_the_study_selected():
+    """docs/study.md names the chosen reading in prose; it must be selection.json's."""
+    import json
+
+    with open(os.path.join(ROOT, "results", "study", "selection.json")) as f:
+        chosen = json.load(f)["reading"]
+    text = read("docs/study.md")
+    named = re.findall(r'"([^"]+)" is the first reading in protocol order to pass R4 and R3', text)
+    assert named == [chosen], (named, chosen)
+    assert f'the learning reading "{chosen}": first to pass R4 and R3' in text

@@ -1,8 +1,8 @@
 """The algorithm half of each preset; envs/presets.py holds the env half. One place, so every
 entry point that takes `--preset` (make reproduce-*, the sweep CLI) means the same two halves.
 
-calibrated: the chosen learning reading ("forward + random layouts", results/study/selection.md)
-has no algorithm fields, so the half is each method's learning rate from the study's tuning
+calibrated: the chosen learning reading (results/study/selection.md) with its algorithm fields
+(network_init for "forward + random + init pytorch"), and each method's learning rate from the study's tuning
 (lr x {1/3, 1, 3} of its default, goal scenario, seeds 100-105; results/study/tuning.md, and for
 SAC results/study/tuning_added.md). The values are each method's `tuned` (htron_jax/registry.py reads them from htron_jax/tuned.json).
 tests/test_presets.py checks both halves against results/study/.
