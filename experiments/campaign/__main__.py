@@ -63,20 +63,25 @@ def is_done(piece, root=ROOT, code=None) -> bool:
 
 
 def status_lines(root=ROOT) -> list:
+    """One line per piece, done or pending, and the time left: the pending pieces' estimates
+    scaled by how long the done ones took against theirs (a measured correction, at least 5 done)."""
     code = index.tree_fingerprint(root)
+    rows = [(i, piece, is_done(piece, root, code)) for i, piece in enumerate(PIECES, 1)]
+    took = [(measured_estimate(p, root, True), p.estimate_s) for _, p, done in rows if done]
+    scale = sum(t for t, _ in took) / sum(e for _, e in took) if len(took) >= 5 else 1.0
     lines, left, first = [], 0.0, None
-    for i, piece in enumerate(PIECES, 1):
-        done = is_done(piece, root, code)
-        estimate = measured_estimate(piece, root, done)
+    for i, piece, done in rows:
+        estimate = measured_estimate(piece, root, done) if done else scale * piece.estimate_s
         if not done:
             left += estimate
             first = first or piece.name
         lines.append(f"{i:2d}. step {piece.step}  {'done   ' if done else 'pending'}  {piece.name:<40s} "
-                     f"~{estimate / 60:5.0f} min  python -m {' '.join(piece.argv)}")
-    n_done = sum(line.split()[3] == "done" for line in lines)
-    lines.append(f"{n_done} of {len(PIECES)} pieces done at training code {code}; "
-                 f"{len(PIECES) - n_done} pending, about {left / 3600:.1f} h on 2 cores (the estimates of "
-                 f"experiments/campaign/plan.py){f'; next: {first}' if first else ''}")
+                     f"{'took' if done else '~'}{estimate / 60:5.0f} min  python -m {' '.join(piece.argv)}")
+    how = (f"the plan's estimates x {scale:.2f}, what the {len(took)} done pieces took against theirs"
+           if len(took) >= 5 else "the estimates of experiments/campaign/plan.py")
+    lines.append(f"{len(took)} of {len(PIECES)} pieces done at training code {code}; "
+                 f"{len(PIECES) - len(took)} pending, about {left / 3600:.1f} h on 2 cores ({how})"
+                 f"{f'; next: {first}' if first else ''}")
     return lines
 
 
