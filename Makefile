@@ -170,11 +170,11 @@ reproduce-sigma: $(STAMP)
 # the first piece not done. CAMPAIGN_ARGS="--commit-to ../main --sync" runs in a clean clone and commits
 # into ../main (docs/reproducing.md, "Re-making everything").
 reproduce-all: $(STAMP)
-	$(VPY) -m experiments.campaign run $(CAMPAIGN_ARGS)
+	$(VPY) -m experiments.campaign run $(CAMPAIGN_ARGS) $(DIRTY_ARG)
 
 # What the re-make has done, what is pending, and the time left.
 reproduce-status: $(STAMP)
-	$(VPY) -m experiments.campaign status
+	$(VPY) -m experiments.campaign status $(DIRTY_ARG)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -12,7 +12,7 @@ import pytest
 
 from experiments.campaign import __main__ as campaign
 from experiments.campaign.plan import PIECES
-from experiments.docs import results_index as ri
+from experiments.common import results_index as ri
 
 
 def test_the_plan_re_makes_every_pending_result_in_the_issues_order():

@@ -12,7 +12,7 @@ import os
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "brax_ppo": 2, "control": 2, "bench": 3, "mechanism": 3, "ablation": 3, "study": 3, "verdict": 4, "sigma_test": 4, "docs": 5}
+LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "brax_ppo": 2, "control": 2, "bench": 3, "mechanism": 3, "ablation": 3, "study": 3, "verdict": 4, "sigma_test": 4, "docs": 5, "campaign": 6}
 
 
 def modules(root=os.path.join(REPO, "experiments")):

@@ -65,23 +65,38 @@ def test_a_policy_of_another_key_is_not_loaded_and_a_changed_network_is_an_error
         policies.load_runs(str(tmp_path), [SPEC])
 
 
+EVALUATE = """
+import json, sys
+from experiments.paper import policies
+from experiments.paper.settings import scenario_env
+from experiments.paper.table1 import LearnedEvaluator
+act, spec = policies.load_policy(sys.argv[1], "htron", "goal", seed=0, deterministic=False)
+run = policies.load_runs(sys.argv[1], [spec])[("htron", "goal")]
+sampled = LearnedEvaluator(scenario_env([spec]), 17)(run, sample=True)
+print(json.dumps([int((sampled["success"][i] > 0.5).sum()) for i in range(len(spec.seeds))]))
+"""
+
+
 def test_the_committed_fig2_policies_give_table_1s_numbers():
-    """HTRON's goal-scene row of the committed calibrated Table 1, re-evaluated from the committed
-    Fig. 2 policies (no training). Until the re-make commits them, Fig. 2 must be pending."""
-    from experiments.docs import results_index as ri
+    """HTRON's goal-scene rows of the committed calibrated Table 1, re-evaluated from the committed
+    Fig. 2 policies (no training), compiled as they were made (the manifest's XLA flags: a run key
+    names them). Until the re-make commits them, Fig. 2 must be pending."""
+    import subprocess
+    import sys
+
+    from experiments.common.rows import load_rows
+    from experiments.common import results_index as ri
 
     folder = os.path.join("results", "calibrated", "fig2")
     if not os.path.exists(os.path.join(folder, policies.FILE)):
         assert os.path.join(folder, "manifest.json") in ri.pending()
         return
-    act, spec = policies.load_policy(folder, "htron", "goal", seed=0, deterministic=False)
-    from experiments.common.rows import load_rows
-    from experiments.paper.settings import scenario_env
-    from experiments.paper.table1 import LearnedEvaluator
-
-    runs = policies.load_runs(folder, [spec])
-    sampled = LearnedEvaluator(scenario_env([spec]), 17)(runs[("htron", "goal")], sample=True)
+    with open(os.path.join(folder, "manifest.json")) as f:
+        flags = json.load(f)["xla_flags"]
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", EVALUATE, folder], cwd=repo, capture_output=True, text=True,
+                         env={**os.environ, "XLA_FLAGS": flags, "PYTHONPATH": repo}, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
     rows = [r for r in load_rows(os.path.join("results", "calibrated", "table1", "per_seed.csv"), {"success": int})
             if r["scenario"] == "goal" and r["method"] == "htron"]
-    assert [int((sampled["success"][i] > 0.5).sum()) for i in range(len(spec.seeds))] == [r["success"] for r in rows]
-    assert callable(act)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [r["success"] for r in rows]

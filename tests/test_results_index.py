@@ -1,4 +1,4 @@
-"""The results index (experiments/docs/results_index.py): every committed result is fresh (clean
+"""The results index (experiments/common/results_index.py): every committed result is fresh (clean
 tree, portable compile, today's training code) or named in results/pending.txt, and that list names
 only results that exist and are not fresh; docs/results-index.md is up to date. Standard library only."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from experiments.docs import results_index as ri
+from experiments.common import results_index as ri
 
 
 @pytest.fixture(scope="module")

@@ -228,7 +228,7 @@ def test_table1_writes_per_seed_counts_that_add_up_to_its_rates(tmp_path, monkey
     metrics["success"][0] = 1.0  # only the first seed succeeds: clustered outcomes
     results = {(m, sc): SimpleNamespace(spec=SimpleNamespace(seeds=seeds), wall_time_s=1.0)
                for m in COMPARED for sc in SCENARIOS}
-    monkeypatch.setattr(t1, "train_all", lambda *a, **k: results)
+    monkeypatch.setattr(t1, "fig2_runs", lambda *a, **k: (results, "the test's fixed episodes"))
     monkeypatch.setattr(t1, "gradient_steps", lambda r: 120)
     monkeypatch.setattr(t1, "scenario_env", lambda specs: None)
     monkeypatch.setattr(t1, "LearnedEvaluator", lambda env, n: lambda r, sample: metrics)

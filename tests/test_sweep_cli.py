@@ -95,12 +95,14 @@ def test_the_default_preset_is_the_reproductions_with_both_halves():
 
 
 def test_explicit_values_win_over_the_preset():
+    preset = paper.ALGO_PRESETS["calibrated"]["htron"]  # the study's choice: its learning rate and reading's fields
     (cell,) = cells_of(["--algo", "learning_rate=1e-3,1e-2", "--env", "linear_command=symmetric"])
-    assert cell.spec.algo_overrides == () and cell.spec.float_grid == (("learning_rate", (1e-3, 1e-2)),)
+    assert dict(cell.spec.algo_overrides) == {k: v for k, v in preset.items() if k != "learning_rate"}
+    assert cell.spec.float_grid == (("learning_rate", (1e-3, 1e-2)),)
     env = dict(cell.spec.env_overrides)
     assert env["linear_command"] == "symmetric" and env["randomize_start_goal"] is True  # the rest of the preset stays
     (cell,) = cells_of(["--algo", "hidden_sizes=8"])
-    assert dict(cell.spec.algo_overrides) == {"learning_rate": 0.0003333, "hidden_sizes": (8,)}
+    assert dict(cell.spec.algo_overrides) == {**preset, "hidden_sizes": (8,)}
     (cell,) = cells_of(["--preset", "literal"])
     assert cell.spec.algo_overrides == () and dict(cell.spec.env_overrides) == {"backend": "c"}
 

@@ -179,7 +179,7 @@ def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_
     scales.csv; a stale one must be pending its re-make (results/pending.txt)."""
     import shutil
 
-    from experiments.docs import results_index as ri
+    from experiments.common import results_index as ri
 
     for name in ("per_seed.csv", "manifest.json", "scales.csv"):
         if os.path.exists(os.path.join("results", "verdict", name)):

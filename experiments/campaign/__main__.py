@@ -8,7 +8,7 @@
         # each piece take ../main's newest commit (it must keep today's training-code digest)
 
 The pieces and their order: experiments/campaign/plan.py. Each piece is one command; it is done
-when its manifests are fresh (experiments/docs/results_index.py), so `run` resumes after a stop,
+when its manifests are fresh (experiments/common/results_index.py), so `run` resumes after a stop,
 on a new machine too. A piece's results are committed as it lands (never its checkpoints), with
 results/pending.txt and docs/results-index.md brought up to date in the same commit. A failed
 piece stops the run, naming it; so does a change of the training code under it.
@@ -25,7 +25,8 @@ import sys
 import time
 
 from experiments.campaign.plan import PIECES, measured_estimate
-from experiments.docs import results_index as index
+from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty_tree
+from experiments.common import results_index as index
 
 ROOT = index.ROOT
 
@@ -212,7 +213,7 @@ def refresh_index():
     index.write(check=False)
 
 
-def run(commit_to=None, source=None, only_step=None):
+def run(commit_to=None, source=None, only_step=None, allow_dirty=False):
     if source and os.path.abspath(source) == ROOT:
         sys.exit("campaign: --sync takes another checkout's commits; this is that checkout")
     code = index.tree_fingerprint(ROOT)
@@ -228,7 +229,7 @@ def run(commit_to=None, source=None, only_step=None):
         print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{piece.estimate_s / 60:.0f} "
               f"min; about {left / 3600:.1f} h left in all) started {time.strftime('%H:%M:%S')}", flush=True)
         t0 = time.time()
-        done = subprocess.run([sys.executable, "-m", *piece.argv], cwd=ROOT)
+        done = subprocess.run([sys.executable, "-m", *piece.argv, *(["--allow-dirty"] if allow_dirty else [])], cwd=ROOT)
         wall = time.time() - t0
         if done.returncode != 0:
             sys.exit(f"campaign: {piece.name} failed (exit {done.returncode}): python -m {' '.join(piece.argv)}")
@@ -248,15 +249,16 @@ def main(argv=None):
     p.add_argument("--sync", action="store_true", help="before each piece, take --commit-to's newest commit here")
     p.add_argument("--step", type=int, default=None, choices=sorted({p.step for p in PIECES}),
                    help="run only this step's pieces")
-    args = p.parse_args(argv)
+    args = add_allow_dirty_argument(p).parse_args(argv)
     if args.sync and not args.commit_to:
         p.error("--sync takes its commits from --commit-to: name it")
     if args.action == "status":
         print("\n".join(status_lines()))
     elif args.action == "index":
         refresh_index()
-    else:
-        run(args.commit_to, args.commit_to if args.sync else None, args.step)
+    else:  # every piece refuses uncommitted code itself; this says so before the first one starts
+        refuse_dirty_tree(args.allow_dirty, "results")
+        run(args.commit_to, args.commit_to if args.sync else None, args.step, args.allow_dirty)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ today's code", point 4): each piece is one committed command, the manifests that
 and the folders whose files it commits.
 
 A piece is done when each of its manifests exists and is fresh in the results index (clean tree,
-portable compile, today's training-code digest: experiments/docs/results_index.py). So a stopped
+portable compile, today's training-code digest: experiments/common/results_index.py). So a stopped
 campaign resumes at its first piece that is not done, on any machine; a piece stopped part-way
 resumes from its checkpoints where they survive, and re-runs where they do not.
 

@@ -7,7 +7,7 @@ and the index of every committed result (docs/results-index.md).
 import argparse
 import sys
 
-from experiments.docs import results_index
+from experiments.common import results_index
 from experiments.docs.blocks import BLOCKS, labels
 from experiments.docs.render import run
 

@@ -108,7 +108,7 @@ def made_by_todays_code(folder, files=("manifest.json",)) -> bool:
     """`folder` holds `files` and a manifest that today's training code made, from a clean tree
     under the portable compile (a --quick smoke run: today's training code only), so a stage
     loads it instead of training it again; anything older is re-made."""
-    from experiments.docs import results_index  # stdlib and git only
+    from experiments.common import results_index  # stdlib and git only
 
     if not all(os.path.exists(os.path.join(folder, f)) for f in ("manifest.json", *files)):
         return False

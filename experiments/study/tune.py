@@ -169,7 +169,7 @@ def stage_tune_chosen(quick, jobs=None, backend="c", added=False):
 def _made_today(root, stage, quick) -> bool:
     """Whether the study stage's manifest (manifest_<stage>.json) is today's: fresh in the results
     index (a --quick smoke run: present). A stage still pending its re-make is not taken yet."""
-    from experiments.docs import results_index
+    from experiments.common import results_index
 
     path = os.path.join(root, f"manifest_{stage}.json")
     if quick or not os.path.exists(path):

@@ -152,7 +152,7 @@ def render(all_rows: list, code_today: str) -> str:
     for r in all_rows:
         lines.append("| " + " | ".join(f"`{r[k]}`" if k == "result" else str(r[k]).replace("|", "\\|")
                                        for _, k in COLUMNS) + " |")
-    return "\n".join(lines) + "\n\nWritten by `make docs` (experiments/docs/results_index.py).\n"
+    return "\n".join(lines) + "\n\nWritten by `make docs` (experiments/common/results_index.py).\n"
 
 
 def write(check: bool) -> list:
