@@ -87,13 +87,16 @@ def end_states(path):
 DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
 DIFF_PP = "{diff:+.1P} [{low:+.1P}, {high:+.1P}] ({resolvable:.1P})"
 HOLM = "{holm_p:.3f}"
-VERDICT_NOTE = ("HTRON minus the other method: difference of seed means [95 % Welch interval] (in brackets after it, "
-                "the smallest difference the seeds resolve with 80 % power at two-sided 5 %, from the noncentral t). "
-                "Holm p: the Welch p-value adjusted over all the verdict's read-outs (family-wise 5 %: Holm p < 0.05). "
-                "Goal rate in percentage points.")
+VERDICT_NOTE = ("The comparison's first method minus the other: difference of seed means [95 % Welch interval] (in "
+                "brackets after it, the smallest difference the seeds resolve with 80 % power at two-sided 5 %, from the "
+                "noncentral t). Holm p: the Welch p-value adjusted over the verdict's whole family (amendment 14: 74 "
+                "read-outs declared, those not read yet counted as p = 1; family-wise 5 %: Holm p < 0.05). Goal rate in "
+                "percentage points. Each read-out's words (different, equivalent within a margin, undetermined, no "
+                "claim at a floor) are in `results/verdict/differences.md`.")
 
 
-def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("HTRON minus", "{baseline!l}"))):
+def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("comparison", "{comparison}"),
+                                  ("other", "{baseline!l}"))):
     where = (("cell", cells),) if cells else ()
     return Table("results/verdict/differences.csv", where=where, columns=columns,
                  pivot=("metric", (("return", "return", DIFF), ("return", "return: Holm p", HOLM),
@@ -193,7 +196,8 @@ BLOCKS = {
                         note="Goal reaching, calibrated preset, 20 seeds, 120 episodes; last-20 return and goal rate. "
                              "Difference of seed means [95 % Welch interval] (resolves: 80 % power at two-sided 5 %); "
                              "Holm p over the test's 16 read-outs."),
-    "headline": verdict(("budget",), columns=(("training budget", "{read}"), ("HTRON minus", "{baseline!l}"))),
+    "headline": verdict(("budget",), columns=(("training budget", "{read}"), ("comparison", "{comparison}"),
+                                              ("other", "{baseline!l}"))),
     "control-start-0": control("results/control/cells.csv", "0.25"),
     "control-start-2": control("results/control/start_2_2/cells.csv", "0.25"),
     "control-diagnosis": Table("results/control/diagnosis/diagnosis.csv", columns=(
