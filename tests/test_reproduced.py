@@ -69,3 +69,27 @@ def test_csv_shape_and_text_changes_are_named():
     assert reproduced.csv_difference(b"m,x\nppo,1\n", b"m,x\ntrpo,1\n") == (
         "differs: first text difference at row 1, column 'm' ('ppo' committed, 'trpo' now)")
     assert reproduced.csv_difference(b"x\n1.0\n", b"x\n1\n") == "differs: largest absolute difference 0 at row 1, column 'x' (1.0 committed, 1 now)"
+
+
+def test_only_training_times_differing_is_the_same_numbers_and_a_number_that_moved_is_not(tmp_path):
+    """Seconds a program trained are never the same twice: a CSV or .npz whose only differences are
+    its training-time columns or entries counts as reproduced; any other moved value does not."""
+    import io
+
+    import numpy as np
+
+    old = "method,final_return,joint_program_train_s\nhtron,1.5,51.0\nppo,2.0,51.0\n"
+    assert reproduced.csv_difference(old.encode(), old.replace("51.0", "43.2").encode()) == reproduced.SAME_NUMBERS
+    moved = old.replace("51.0", "43.2").replace("1.5", "1.25")
+    assert reproduced.csv_difference(old.encode(), moved.encode()).startswith("differs: largest absolute difference 0.25")
+
+    def npz(**arrays):
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        return buf.getvalue()
+
+    a = npz(**{"htron/goal/000": np.ones(3, np.float32), "htron/goal/wall_time_s": np.array(51.0)})
+    b = npz(**{"htron/goal/000": np.ones(3, np.float32), "htron/goal/wall_time_s": np.array(43.2)})
+    c = npz(**{"htron/goal/000": np.full(3, 1.5, np.float32), "htron/goal/wall_time_s": np.array(51.0)})
+    assert reproduced.npz_difference(a, b).startswith("the same numbers")
+    assert reproduced.npz_difference(a, c) == "differs: 1 arrays, first 'htron/goal/000'"

@@ -3,6 +3,8 @@ results/ folder; at the end it compares every output file with the committed one
 a user sees at once whether their machine gives our numbers and, if not, where and by how much.
 
     identical file     "byte-identical to the committed results"
+    same numbers       a CSV or .npz whose only differences are its training-time columns or entries
+                       (seconds a program trained: never the same twice), counted as reproduced
     CSV that differs   the largest absolute difference, with its file, row and column
     other file         "differs" with both sizes
     not committed      "new"
@@ -21,6 +23,12 @@ import subprocess
 from experiments.common.provenance import REPO_ROOT
 
 IDENTICAL = "byte-identical to the committed results"
+SAME_NUMBERS = "the same numbers; only its training-time columns differ"
+TIMING = ("_train_s", "wall_time_s")  # column or entry names of measured seconds
+
+
+def is_timing(name: str) -> bool:
+    return name.endswith(TIMING)
 
 
 def committed_bytes(rel: str, repo: str = REPO_ROOT):
@@ -64,7 +72,7 @@ def csv_difference(old: bytes, new: bytes) -> str:
             continue
         for name, i, j in shared:
             x, y = ra[i], rb[j]
-            if x == y:
+            if x == y or is_timing(name):
                 continue
             nx, ny = _number(x), _number(y)
             if nx is None or ny is None:
@@ -79,7 +87,22 @@ def csv_difference(old: bytes, new: bytes) -> str:
         parts.append(f"first text difference at row {row}, column {name!r} ({x!r} committed, {y!r} now)")
     if a[0] != b[0] and worst is None and text is None:
         parts.append("every shared column identical")
+    if not parts and any(is_timing(name) for name in a[0]):
+        return SAME_NUMBERS
     return "differs: " + "; ".join(parts) if parts else "differs (same values, other bytes)"
+
+
+def npz_difference(old: bytes, new: bytes) -> str:
+    """Where two .npz files differ: the arrays whose values differ, training-time entries aside."""
+    import numpy as np
+
+    with np.load(io.BytesIO(old)) as a, np.load(io.BytesIO(new)) as b:
+        if set(a.files) != set(b.files):
+            return f"differs: other arrays ({len(a.files)} committed, {len(b.files)} now)"
+        moved = [k for k in a.files if not is_timing(k) and (a[k].shape != b[k].shape or a[k].tobytes() != b[k].tobytes())]
+    if moved:
+        return f"differs: {len(moved)} arrays, first {moved[0]!r}"
+    return "the same numbers; only its training-time entries differ"
 
 
 def compare_file(path: str, repo: str = REPO_ROOT, is_manifest: bool = False) -> str:
@@ -100,6 +123,8 @@ def compare_file(path: str, repo: str = REPO_ROOT, is_manifest: bool = False) ->
         return "manifest rewritten (it records this run's wall time and commit)"
     if path.endswith(".csv"):
         return csv_difference(old, new)
+    if path.endswith(".npz"):
+        return npz_difference(old, new)
     return f"differs ({len(old)} bytes committed, {len(new)} now)"
 
 
@@ -116,8 +141,9 @@ def report(folder: str, manifest: str = "manifest.json", repo: str = REPO_ROOT, 
         shown = os.path.relpath(os.path.abspath(path), os.path.abspath(repo))
         lines[shown] = compare_file(path, repo, is_manifest=path.endswith(manifest))
     data = [v for k, v in lines.items() if not k.endswith(manifest)]
-    same = sum(v == IDENTICAL for v in data)
-    echo(f"Compared with the committed results (git HEAD): {same} of {len(data)} outputs byte-identical")
+    same, numbers = sum(v == IDENTICAL for v in data), sum(v.startswith("the same numbers") for v in data)
+    echo(f"Compared with the committed results (git HEAD): {same} of {len(data)} outputs byte-identical"
+         + (f", {numbers} more with the same numbers (only their training times differ)" if numbers else ""))
     for shown, line in lines.items():
         echo(f"  {shown}: {line}")
     return lines
