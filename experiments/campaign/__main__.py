@@ -63,25 +63,30 @@ def is_done(piece, root=ROOT, code=None) -> bool:
     return True
 
 
-def status_lines(root=ROOT) -> list:
-    """One line per piece, done or pending, and the time left: the pending pieces' estimates
-    scaled by how long the done ones took against theirs (a measured correction, at least 5 done)."""
-    code = index.tree_fingerprint(root)
+def estimates(root=ROOT, code=None) -> tuple:
+    """([(index, piece, done, seconds)], scale, done count): a done piece's own wall
+    time, a pending one's estimate scaled by how long the done ones took against theirs (a
+    measured correction, once at least 5 are done)."""
+    code = code or index.tree_fingerprint(root)
     rows = [(i, piece, is_done(piece, root, code)) for i, piece in enumerate(PIECES, 1)]
     took = [(measured_estimate(p, root, True), p.estimate_s) for _, p, done in rows if done]
     scale = sum(t for t, _ in took) / sum(e for _, e in took) if len(took) >= 5 else 1.0
-    lines, left, first = [], 0.0, None
-    for i, piece, done in rows:
-        estimate = measured_estimate(piece, root, done) if done else scale * piece.estimate_s
-        if not done:
-            left += estimate
-            first = first or piece.name
-        lines.append(f"{i:2d}. step {piece.step}  {'done   ' if done else 'pending'}  {piece.name:<40s} "
-                     f"{'took' if done else '~'}{estimate / 60:5.0f} min  python -m {' '.join(piece.argv)}")
-    how = (f"the plan's estimates x {scale:.2f}, what the {len(took)} done pieces took against theirs"
-           if len(took) >= 5 else "the estimates of experiments/campaign/plan.py")
-    lines.append(f"{len(took)} of {len(PIECES)} pieces done at training code {code}; "
-                 f"{len(PIECES) - len(took)} pending, about {left / 3600:.1f} h on 2 cores ({how})"
+    return [(i, p, done, measured_estimate(p, root, True) if done else scale * p.estimate_s)
+            for i, p, done in rows], scale, len(took)
+
+
+def status_lines(root=ROOT) -> list:
+    """One line per piece, done or pending, and the time left."""
+    code = index.tree_fingerprint(root)
+    rows, scale, n_done = estimates(root, code)
+    lines = [f"{i:2d}. step {p.step}  {'done   ' if done else 'pending'}  {p.name:<40s} "
+             f"{'took' if done else '~'}{s / 60:5.0f} min  python -m {' '.join(p.argv)}" for i, p, done, s in rows]
+    left = sum(s for _, _, done, s in rows if not done)
+    first = next((p.name for _, p, done, _ in rows if not done), None)
+    how = (f"the plan's estimates x {scale:.2f}, what the {n_done} done pieces took against theirs"
+           if n_done >= 5 else "the estimates of experiments/campaign/plan.py")
+    lines.append(f"{n_done} of {len(PIECES)} pieces done at training code {code}; "
+                 f"{len(PIECES) - n_done} pending, about {left / 3600:.1f} h on 2 cores ({how})"
                  f"{f'; next: {first}' if first else ''}")
     return lines
 
@@ -225,8 +230,9 @@ def run(commit_to=None, source=None, only_step=None, allow_dirty=False):
             continue
         if is_done(piece, ROOT, code):
             continue
-        left = sum(p.estimate_s for p in PIECES[i - 1:] if not is_done(p, ROOT, code))
-        print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{piece.estimate_s / 60:.0f} "
+        rows, scale, _ = estimates(ROOT, code)
+        left = sum(s for _, _, done, s in rows if not done)
+        print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{scale * piece.estimate_s / 60:.0f} "
               f"min; about {left / 3600:.1f} h left in all) started {time.strftime('%H:%M:%S')}", flush=True)
         t0 = time.time()
         done = subprocess.run([sys.executable, "-m", *piece.argv, *(["--allow-dirty"] if allow_dirty else [])], cwd=ROOT)
