@@ -77,6 +77,7 @@ print(json.dumps([int((sampled["success"][i] > 0.5).sum()) for i in range(len(sp
 """
 
 
+@pytest.mark.slow  # a full-optimisation compile in a subprocess: ~15 s
 def test_the_committed_fig2_policies_give_table_1s_numbers():
     """HTRON's goal-scene rows of the committed calibrated Table 1, re-evaluated from the committed
     Fig. 2 policies (no training), compiled as they were made (the manifest's XLA flags: a run key

@@ -209,7 +209,7 @@ def test_the_rl_report_normalises_by_each_cells_scale_and_reads_htron_against_th
     scores, used, left_out = rl.score_table(rows, scales)
     assert used == ["fig2/goal", "reading/a"] and left_out == ["fig2/obstacles"]
     assert scores["htron"].shape == (10, 2) and np.mean(scores["htron"][:, 1]) == pytest.approx(0.25, abs=0.05)
-    report = rl.report_rows(rows, scales)
+    report = rl.report_rows(rows, scales, reps=300)
     poi = next(r for r in report if r["statistic"] == "P(improvement)")
     assert poi["other"] == "ppo" and poi["value"] == pytest.approx(0.0) and poi["cells_left_out"] == "fig2/obstacles"
     md = rl.markdown(report)

@@ -79,15 +79,15 @@ def test_the_prefix_check_of_committed_returns_is_readouts_on_the_runs():
     assert slices.prefix_check_of_rows(seeds_apart[0] + seeds_apart[1], 2) == readout.prefix_check(long, short, 2)
 
 
-def test_cli_refuses_a_slice_without_its_group_and_seeds_outside_the_verdicts():
+def test_cli_refuses_a_slice_without_its_group_and_seeds_outside_the_verdicts(capsys):
     from experiments.verdict.__main__ import parse_args
 
     for argv, message in ((["--seeds", "0-3"], "give --slice too"), (["--slice", "added", "--seeds", "18-25"],
                                                                      "must lie in the verdict's seeds"),
                           (["--slice", "added", "--assemble"], "give one")):
-        out = subprocess.run([sys.executable, "-m", "experiments.verdict", *argv], cwd=REPO, capture_output=True,
-                             text=True, timeout=120)
-        assert out.returncode == 2 and message in out.stderr, (argv, out.stderr)
+        with pytest.raises(SystemExit) as stop:
+            parse_args(argv)
+        assert stop.value.code == 2 and message in capsys.readouterr().err, argv
     assert parse_args(["--slice", "added", "--cells", "budget", "--seeds", "2-3"]).seeds == (2, 3)
 
 

@@ -38,21 +38,22 @@ def score_table(rows, scales: dict):
     return scores, used, left_out
 
 
-def report_rows(rows, scales: dict) -> list:
-    """One row per (statistic, method[, other]): IQM per cell and aggregated, P(HTRON > other)."""
+def report_rows(rows, scales: dict, reps: int = rl_report.REPS) -> list:
+    """One row per (statistic, method[, other]): IQM per cell and aggregated, P(HTRON > other)
+    (`reps` bootstrap resamples: amendment 14 (f)'s 10,000 unless a test asks for fewer)."""
     scores, used, left_out = score_table(rows, scales)
     out = []
     if not scores:
         return out
     for cell_index, cell in enumerate(used):
-        for method, (v, low, high) in rl_report.iqm({m: s[:, [cell_index]] for m, s in scores.items()}).items():
+        for method, (v, low, high) in rl_report.iqm({m: s[:, [cell_index]] for m, s in scores.items()}, reps).items():
             out.append(dict(statistic="IQM", cell=cell, method=method, other="", value=v, low=low, high=high))
-    for method, (v, low, high) in rl_report.iqm(scores).items():
+    for method, (v, low, high) in rl_report.iqm(scores, reps).items():
         out.append(dict(statistic="IQM", cell="all " + str(len(used)), method=method, other="", value=v, low=low,
                         high=high))
     if "htron" in scores:
         others = [m for m in scores if m != "htron"]
-        for other, (v, low, high) in rl_report.probability_of_improvement(scores, "htron", others).items():
+        for other, (v, low, high) in rl_report.probability_of_improvement(scores, "htron", others, reps).items():
             out.append(dict(statistic="P(improvement)", cell="all " + str(len(used)), method="htron", other=other,
                             value=v, low=low, high=high))
     for row in out:
