@@ -29,7 +29,7 @@ from experiments.common.cli import QUICK_XLA_FLAGS  # noqa: E402
 from experiments.common.portable_compile import XLA_POOL_THREADS  # noqa: E402
 
 from experiments.sweeps import cli as sweep  # noqa: E402
-from experiments.sweeps import process, runner  # noqa: E402
+from experiments.sweeps import cluster, process, runner  # noqa: E402
 from experiments.sweeps.cluster import run_programs, scheduler_address  # noqa: E402
 from experiments.sweeps.runner import RunSpec  # noqa: E402
 from experiments.sweeps.thread_pool import Task  # noqa: E402
@@ -137,15 +137,52 @@ def test_a_sweep_on_a_cli_started_mixed_cluster_writes_the_in_process_bytes(tmp_
 
 
 @pytest.mark.slow
-def test_a_sweep_on_two_local_workers_writes_the_in_process_bytes(tmp_path, in_process):
-    """A LocalCluster's integer-named workers take one CPU each."""
-    with local_cluster(2) as cluster:
-        out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt"),
-                          "--scheduler", cluster.scheduler_address])
+@needs_two_cpus
+@pytest.mark.parametrize("engine", ["processes", "pinned-processes"])
+def test_a_sweep_in_local_worker_processes_writes_the_in_process_bytes(tmp_path, in_process, monkeypatch, engine):
+    """The engines without a scheduler: a private LocalCluster of two worker processes, sharing the
+    CPUs or each on one of its own, the bar fed by the workers' progress events."""
+    monkeypatch.setenv("HTRON_ENGINE", engine)
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    out = sweep.main([*ARGV, "--out", str(tmp_path / "out"), "--checkpoints", str(tmp_path / "ckpt")])
     same_files(in_process, out)
-    tasks = json.load(open(f"{out}/manifest.json"))["engine"][-1]["tasks"].values()
-    assert sorted(c for t in tasks for c in t["cpus"]) == sorted(os.sched_getaffinity(0))[:2]
-    assert all(t["pinned"] and t["xla_pool_cpus"] == XLA_POOL_THREADS for t in tasks)
+    record = json.load(open(f"{out}/manifest.json"))["engine"][-1]
+    pinned = engine == "pinned-processes"
+    assert record["engine"] == ("local pinned processes" if pinned else "local processes") and record["workers"] == 2
+    tasks = record["tasks"].values()
+    mine = sorted(os.sched_getaffinity(0))
+    assert sorted(c for t in tasks for c in t["cpus"]) == (mine[:2] if pinned else sorted(mine + mine))
+    assert all(t["pinned"] == pinned and t["xla_pool_cpus"] == XLA_POOL_THREADS for t in tasks)
+
+
+def test_programs_run_in_worker_processes_unless_threads_are_asked_for_or_cannot_help(monkeypatch):
+    job = ("sweep", (RunSpec("htron", "goal"),), None)
+    two = [Task("a", 1, 1, None, job), Task("b", 1, 1, None, job)]
+    monkeypatch.delenv("HTRON_ENGINE")
+    assert cluster.local_engine(two, 2) == "processes"
+    assert cluster.local_engine(two, 1) == "threads" and cluster.local_engine(two[:1], 2) == "threads"
+    assert cluster.local_engine([two[0], Task("closure only", 1, 1, None)], 2) == "threads"
+    monkeypatch.setenv("HTRON_ENGINE", "threads")
+    assert cluster.local_engine(two, 2) == "threads"
+    monkeypatch.setenv("HTRON_ENGINE", "procs")
+    with pytest.raises(ValueError, match="HTRON_ENGINE must be one of .* got 'procs'"):
+        cluster.local_engine(two, 2)
+    with pytest.raises(ValueError, match="jobs must be a positive integer, got 0"):
+        run_programs(two, 0)
+    monkeypatch.delenv("HTRON_ENGINE")
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    ran = {}
+
+    def fake_local_processes(tasks, jobs, pin):
+        ran["args"] = (tasks, jobs, pin)
+        return [1, 2], {"engine": "x"}
+
+    monkeypatch.setattr(cluster, "run_on_local_processes", fake_local_processes)
+    records = []
+    assert run_programs(two, 2, engine_fn=records.append) == [1, 2]
+    assert ran["args"] == (two, 2, False) and records == [{"engine": "x"}]
+    monkeypatch.setenv("HTRON_ENGINE", "pinned-processes")
+    assert run_programs(two, 2) == [1, 2] and ran["args"] == (two, 2, True)
 
 
 def test_a_bad_config_fails_on_the_driver_naming_the_field():

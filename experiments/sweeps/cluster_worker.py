@@ -16,11 +16,13 @@ from experiments.sweeps.process import compile_seconds, compile_seconds_since, p
 
 
 def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: str, driver_xla_flags: list,
-                  driver_pool_threads: Optional[int] = None):
+                  driver_pool_threads: Optional[int] = None, progress_topic: Optional[str] = None,
+                  program: str = ""):
     """(SweepResults of one program, where it ran): the cluster task. Trains `specs` (a joint
     program, or one spec alone) from `checkpoint_dir`'s checkpoint; pure given the code, the
     XLA flags and XLA's pool size, which must be the driver's (`code`, its fingerprint;
-    `driver_xla_flags`; `driver_pool_threads`), or the numbers could differ."""
+    `driver_xla_flags`; `driver_pool_threads`), or the numbers could differ. After every chunk it
+    logs {"program", "done"} (updates done) to the event topic `progress_topic`, for the driver's bar."""
     # Imported here, not at the top: a worker imports this module to unpickle PinCpus, and the
     # training code (JAX, MuJoCo, numpy) is loaded only once the plugin has pinned its CPUs.
     from experiments.sweeps.joint import run_joint_sweep
@@ -37,10 +39,16 @@ def train_program(kind: str, specs: tuple, checkpoint_dir: Optional[str], code: 
                            f"{driver_pool_threads} (experiments/common/portable_compile.py): start both the same way")
     cpus = process_cpus()  # PinCpus confined the process when the worker joined
     t0, compiled = time.time(), compile_seconds()
+    progress = None
+    if progress_topic:
+        worker = get_worker()
+
+        def progress(done, total, steps_per_s):
+            worker.log_event(progress_topic, {"program": program, "done": int(done)})
     if kind == "joint":
-        results = run_joint_sweep(specs, checkpoint_dir, physics_threads=len(cpus))
+        results = run_joint_sweep(specs, checkpoint_dir, progress=progress, physics_threads=len(cpus))
     else:
-        results = [run_sweep(specs[0], checkpoint_dir, physics_threads=len(cpus))]
+        results = [run_sweep(specs[0], checkpoint_dir, progress=progress, physics_threads=len(cpus))]
     spent = compile_seconds_since(compiled)
     return results, {**worker_record(cpus, time.time() - t0), **PINNED, "started_at": round(t0, 3),
                      "ended_at": round(time.time(), 3), "compile": spent,
@@ -53,13 +61,17 @@ PINNED = {"pinned": False, "jax_started_before_pinning": None, "xla_pool_cpus": 
 
 class PinCpus(WorkerPlugin):
     """Registered by the driver on every worker, present and future (a restarted one too): runs
-    claim_cpus when the worker joins, before any task runs there."""
+    claim_cpus when the worker joins, before any task runs there (pin=False: JAX starts, nothing
+    is confined; the local engine's unpinned workers share every CPU)."""
+
+    def __init__(self, pin: bool = True):
+        self.pin = pin
 
     def setup(self, worker):
-        claim_cpus(worker)
+        claim_cpus(worker, self.pin)
 
 
-def claim_cpus(worker) -> list:
+def claim_cpus(worker, pin: bool = True) -> list:
     """Confine this worker process, every thread of it, to the CPUs its worker was given; returns them.
 
     A worker named by an integer i with n threads (a LocalCluster's, or `dask worker --name i`)
@@ -77,7 +89,7 @@ def claim_cpus(worker) -> list:
     PINNED["jax_start_s"] = round(time.time() - t0, 3)
     mine = process_cpus()
     n = worker.state.nthreads
-    if hasattr(os, "sched_setaffinity") and len(mine) > n and str(worker.name).isdigit():
+    if pin and hasattr(os, "sched_setaffinity") and len(mine) > n and str(worker.name).isdigit():
         start = (int(worker.name) * n) % len(mine)
         cpus = (mine + mine)[start:start + n]
         for tid in os.listdir("/proc/self/task"):  # every thread of the process, not just this one

@@ -1,0 +1,144 @@
+"""`make reproduce-fig2` (the paper's six methods) from a fresh clone, today's code beside an
+earlier commit, on one machine in one run (results/bench/fig2_speed.json; `make bench-fig2-speed`).
+
+    python -m experiments.bench.fig2_speed [--baseline 3d3756a] [--arms baseline threads processes ...]
+
+Each arm is a fresh `git worktree` (no venv, no checkpoints, no results but the committed ones)
+in which `make venv` and then `make reproduce-fig2` run, each timed, one arm after the other:
+exactly what a newcomer runs, split into its set-up and its figure. The arms:
+
+    baseline          the --baseline commit, as it ran then (3d3756a: before the portable
+                      compile and the obstacle split; its programs ran as threads)
+    threads           HEAD, programs as threads of one process (HTRON_ENGINE=threads)
+    processes         HEAD, programs in local worker processes sharing the CPUs (the default)
+    pinned-processes  HEAD, worker processes each confined to its own CPU
+
+It records each arm's two walls, its manifest's per-program train times and compile seconds,
+the load average before and after, and whether HEAD's outputs reproduce the committed
+results/calibrated/fig2 (experiments/common/reproduced.py). The ratio of each HEAD arm's figure
+wall to the baseline's is read against the goal of 0.8. Run it on a quiet machine: the ratios
+are only as good as the quiet, which the load averages show.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from contextlib import redirect_stdout
+
+from experiments.common.provenance import REPO_ROOT, add_allow_dirty_argument, atomic_write_json, manifest, \
+    refuse_dirty_tree
+
+OUT = "results/bench/fig2_speed.json"
+FIGURE = "results/calibrated/fig2"
+GOAL = 0.8  # HEAD's wall at most 0.8x the baseline's (issue 38)
+ARMS = {"baseline": None, "threads": "threads", "processes": "processes",
+        "pinned-processes": "pinned-processes"}  # arm -> HTRON_ENGINE
+TIMEOUT_S = 3600
+
+
+def worktree(rev: str, parent: str) -> str:
+    """A detached worktree of `rev` under `parent` (fresh: no checkpoints, no untracked results)."""
+    path = os.path.join(parent, rev.replace("/", "_"))
+    subprocess.run(["git", "worktree", "add", "--detach", "--force", path, rev], cwd=REPO_ROOT, check=True,
+                   capture_output=True)
+    return path
+
+
+def timed(argv, cwd, env, timeout_s, what):
+    t0 = time.perf_counter()
+    done = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout_s)
+    if done.returncode:
+        raise RuntimeError(f"{what} failed (exit {done.returncode}): {done.stderr[-2000:]}")
+    return round(time.perf_counter() - t0, 1)
+
+
+def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: bool = False) -> dict:
+    """One arm from a fresh clone: the walls of `make venv` and `make reproduce-fig2`, what the
+    figure's manifest says of its programs, and (today's code) its reproduction of the committed files."""
+    path = worktree(rev, os.path.join(parent, name))
+    env = {k: v for k, v in os.environ.items() if k not in ("DASK_SCHEDULER_ADDRESS", "HTRON_ENGINE", "VIRTUAL_ENV",
+                                                            "PYTHONPATH", "MAKEFLAGS", "MAKELEVEL")}
+    if engine:
+        env["HTRON_ENGINE"] = engine
+    if quick:
+        env["QUICK"] = "1"
+    figure = os.path.join("results/quick", os.path.relpath(FIGURE, "results")) if quick else FIGURE
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=path, capture_output=True, text=True,
+                            check=True).stdout.strip()
+    print(f"{name}: {commit[:10]}, engine {engine or 'as at that commit'} ...", flush=True)
+    venv_s = timed(["make", "venv"], path, env, timeout_s, f"arm {name}: make venv")
+    load_before = list(os.getloadavg())
+    figure_s = timed(["make", "reproduce-fig2"], path, env, timeout_s, f"arm {name}: make reproduce-fig2")
+    with open(os.path.join(path, figure, "manifest.json")) as f:
+        m = json.load(f)
+    record = {"commit": commit, "engine_env": engine, "make_venv_s": venv_s, "make_reproduce_fig2_s": figure_s,
+              "from_scratch_s": round(venv_s + figure_s, 1), "manifest_wall_s": m["wall_time_s"],
+              "loadavg_before": load_before, "loadavg_after": list(os.getloadavg()),
+              "train_wall_time_s": m.get("train_wall_time_s"), "engine": m.get("engine"),
+              "xla_flags": m.get("xla_flags"), "training_code": m.get("training_code")}
+    if engine:  # today's code: does it give the committed numbers?
+        from experiments.common.reproduced import report
+
+        with redirect_stdout(io.StringIO()):
+            lines = report(os.path.join(path, figure), repo=path)
+        record["reproduction"] = {os.path.relpath(k, path) if os.path.isabs(k) else k: v for k, v in lines.items()}
+    print(f"{name}: venv {venv_s:.0f} s, figure {figure_s:.0f} s (load {load_before[0]:.1f} -> "
+          f"{record['loadavg_after'][0]:.1f})", flush=True)
+    return record
+
+
+def summary(arms: dict) -> dict:
+    base = arms.get("baseline")
+    out = {"goal_ratio_max": GOAL}
+    for name, arm in arms.items():
+        if base and name != "baseline":
+            ratio = round(arm["make_reproduce_fig2_s"] / base["make_reproduce_fig2_s"], 3)
+            out[f"{name}_over_baseline"] = ratio
+            out[f"{name}_meets_goal"] = ratio <= GOAL
+    for name in ("processes", "pinned-processes"):
+        if "threads" in arms and name in arms:
+            out[f"{name}_over_threads"] = round(arms[name]["make_reproduce_fig2_s"] /
+                                                arms["threads"]["make_reproduce_fig2_s"], 3)
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--baseline", default="3d3756a", help="the commit to compare with (default 3d3756a)")
+    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS), help="which arms, in this order")
+    parser.add_argument("--timeout", type=int, default=TIMEOUT_S, help=f"seconds per arm (default {TIMEOUT_S})")
+    parser.add_argument("--quick", action="store_true", help="QUICK=1 make reproduce-fig2 in every arm (a smoke test)")
+    parser.add_argument("--out", default=OUT, help=f"where to write (default {OUT})")
+    args = add_allow_dirty_argument(parser).parse_args(argv)
+    if args.timeout < 1:
+        parser.error(f"--timeout must be >= 1, got {args.timeout}")
+    refuse_dirty_tree(args.allow_dirty, args.out)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
+                          check=True).stdout.strip()
+    parent = tempfile.mkdtemp(prefix="fig2_speed_")
+    arms, t0 = {}, time.perf_counter()
+    try:
+        for name in args.arms:
+            rev = args.baseline if name == "baseline" else head
+            arms[name] = run_arm(name, rev, ARMS[name], parent, args.timeout, args.quick)
+    finally:
+        shutil.rmtree(parent, ignore_errors=True)
+        subprocess.run(["git", "worktree", "prune"], cwd=REPO_ROOT, capture_output=True)
+    report = manifest(config={"baseline": args.baseline, "arms": args.arms, "quick": args.quick, "figure": FIGURE,
+                              "commands_per_arm": ["make venv", "make reproduce-fig2"]},
+                      seeds=list(range(6)), wall_time_s=time.perf_counter() - t0)
+    report["arms"], report["summary"] = arms, summary(arms)
+    atomic_write_json(args.out, report)
+    print(json.dumps(report["summary"], indent=1))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
