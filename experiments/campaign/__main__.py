@@ -66,13 +66,14 @@ def is_done(piece, root=ROOT, code=None) -> bool:
 def estimates(root=ROOT, code=None) -> tuple:
     """([(index, piece, done, seconds)], scale, done count): a done piece's own wall
     time, a pending one's estimate scaled by how long the done ones took against theirs (a
-    measured correction, once at least 5 are done)."""
+    measured correction, once at least 5 are done), unless it was measured at today's code."""
     code = code or index.tree_fingerprint(root)
     rows = [(i, piece, is_done(piece, root, code)) for i, piece in enumerate(PIECES, 1)]
-    took = [(measured_estimate(p, root, True), p.estimate_s) for _, p, done in rows if done]
+    took = [(measured_estimate(p, root, True), p.estimate_s) for _, p, done in rows if done and not p.measured_today]
     scale = sum(t for t, _ in took) / sum(e for _, e in took) if len(took) >= 5 else 1.0
-    return [(i, p, done, measured_estimate(p, root, True) if done else scale * p.estimate_s)
-            for i, p, done in rows], scale, len(took)
+    return [(i, p, done, measured_estimate(p, root, True) if done else
+             p.estimate_s if p.measured_today else scale * p.estimate_s)
+            for i, p, done in rows], scale, sum(done for _, _, done in rows)
 
 
 def status_lines(root=ROOT) -> list:
@@ -230,9 +231,10 @@ def run(commit_to=None, source=None, only_step=None, allow_dirty=False):
             continue
         if is_done(piece, ROOT, code):
             continue
-        rows, scale, _ = estimates(ROOT, code)
+        rows, _, _ = estimates(ROOT, code)
         left = sum(s for _, _, done, s in rows if not done)
-        print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{scale * piece.estimate_s / 60:.0f} "
+        mine = next(s for j, _, _, s in rows if j == i)
+        print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{mine / 60:.0f} "
               f"min; about {left / 3600:.1f} h left in all) started {time.strftime('%H:%M:%S')}", flush=True)
         t0 = time.time()
         done = subprocess.run([sys.executable, "-m", *piece.argv, *(["--allow-dirty"] if allow_dirty else [])], cwd=ROOT)

@@ -11,7 +11,9 @@ resumes from its checkpoints where they survive, and re-runs where they do not.
 manifest's `wall_time_s` at the previous code (results/pending.txt's results), or for a command
 that changed since, its measured cost (Fig. 2 of the six: 602 s from scratch; SAC's three Fig. 2
 programs: 6,631 program-seconds on 2 cores; SAC's verdict cells: amendment 14 (e), about 11 h).
-A done piece reports its own manifest's wall time.
+A done piece reports its own manifest's wall time. A piece whose estimate was measured at today's
+code on a quiet 2-core machine says so (`measured_today`) and is not scaled by what the done
+pieces took against their older estimates (experiments/campaign/__main__.py's `estimates`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class Piece:
     retire: tuple = ()  # committed results that no command re-makes any more: removed when it lands
     takes_choices: bool = False  # done when envs/calibrated.json and htron_jax/tuned.json hold the study's choices
     config_has: tuple = ()  # (key, value) pairs its manifest's config must hold
+    measured_today: bool = False  # estimate_s measured at today's code: not scaled
 
     def paths(self) -> tuple:
         return self.commits or tuple(sorted({os.path.dirname(m) for m in self.manifests}))
@@ -93,8 +96,13 @@ PIECES = (
     # 4. the 10x cells and the verdict of the six (SAC's cells: step 9)
     _paper("budget", "calibrated", ("results/calibrated/budget/manifest.json",), 4, 1320),
     _paper("budget", "literal", ("results/budget/manifest.json",), 4, 1270),
-    Piece("verdict slice: the six, every cell and seed", 4, VERDICT + ("--slice", "paper"),
-          (f"{SLICES}/paper_all_seeds_0-19/manifest.json",), estimate_s=2880),
+    # The six's cells in four slices: all 20 seeds of them trained as threads took about 95 min on
+    # 2 cores (tqdm's rate 10 min in, 2026-12-25), about half in the five 120-episode cells (the
+    # obstacle cell ~2.4x a goal cell) and half in the budget cell (4 methods x 1,200 updates).
+    *(Piece(f"verdict slice: the six, {what}, seeds {a}-{b}", 4,
+            VERDICT + ("--slice", "paper", "--cells", cells, "--seeds", f"{a}-{b}"),
+            (f"{SLICES}/paper_{cells}_seeds_{a}-{b}/manifest.json",), estimate_s=1450, measured_today=True)
+      for cells, what in (("120", "120-episode cells"), ("budget", "budget cell")) for a, b in ((0, 9), (10, 19))),
     Piece("verdict of the six (SAC pending)", 4, VERDICT + ("--assemble",), ("results/verdict/manifest.json",),
           ("results/verdict",), estimate_s=300, retire=("results/verdict/readout_manifest.json",)),
     # 5. the ablation, the mechanism and the positive control
