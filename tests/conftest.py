@@ -4,13 +4,7 @@ from __future__ import annotations
 
 
 
-import os
-
-# Programs run as threads here: the suite's are tiny and compile-bound, and the default engine (local
-# worker processes) would start a cluster per call; tests/test_cluster.py tests that engine itself.
-os.environ.setdefault("HTRON_ENGINE", "threads")
-
-import experiments  # noqa: E402,F401  (first: the portable compile is set before JAX starts, in any subset of files)
+import experiments  # noqa: F401  (first: the portable compile is set before JAX starts, in any subset of files)
 
 import jax
 import jax.numpy as jnp

@@ -108,3 +108,23 @@ def test_status_lists_every_piece_with_the_time_left(capsys):
 def test_sync_is_refused_without_another_checkout():
     with pytest.raises(SystemExit):
         campaign.main(["run", "--sync"])
+
+
+def test_pieces_stay_under_about_45_minutes_and_measured_estimates_are_not_scaled(tmp_path):
+    rows, scale, _ = campaign.estimates(str(tmp_path))  # nothing done here: every piece pending
+    assert scale == 1.0
+    long = [(p.name, round(s / 60)) for _, p, _, s in rows if p.measured_today and s > 45 * 60]
+    assert not long, long
+    six = [p for p in PIECES if p.name.startswith("verdict slice: the six")]
+    assert len(six) == 4 and all(p.measured_today for p in six)
+
+
+def test_a_fresh_checkpoints_piece_trains_in_a_folder_of_its_own(monkeypatch, tmp_path):
+    from experiments.paper import settings
+
+    assert campaign.CHECKPOINTS_ENV == settings.CHECKPOINTS_ENV
+    monkeypatch.delenv(settings.CHECKPOINTS_ENV, raising=False)
+    assert settings.checkpoint_dir() == os.path.join(settings.ROOT, "checkpoints")
+    monkeypatch.setenv(settings.CHECKPOINTS_ENV, str(tmp_path))
+    assert settings.checkpoint_dir() == str(tmp_path)
+    assert [p.name for p in PIECES if p.fresh_checkpoints] == ["fig2 calibrated + SAC"]

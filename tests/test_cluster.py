@@ -155,21 +155,21 @@ def test_a_sweep_in_local_worker_processes_writes_the_in_process_bytes(tmp_path,
     assert all(t["pinned"] == pinned and t["xla_pool_cpus"] == XLA_POOL_THREADS for t in tasks)
 
 
-def test_programs_run_in_worker_processes_unless_threads_are_asked_for_or_cannot_help(monkeypatch):
+def test_programs_run_in_threads_unless_worker_processes_are_asked_for_and_can_run(monkeypatch):
     job = ("sweep", (RunSpec("htron", "goal"),), None)
     two = [Task("a", 1, 1, None, job), Task("b", 1, 1, None, job)]
-    monkeypatch.delenv("HTRON_ENGINE")
+    monkeypatch.delenv("HTRON_ENGINE", raising=False)
+    assert cluster.local_engine(two, 2) == "threads"
+    monkeypatch.setenv("HTRON_ENGINE", "processes")
     assert cluster.local_engine(two, 2) == "processes"
     assert cluster.local_engine(two, 1) == "threads" and cluster.local_engine(two[:1], 2) == "threads"
     assert cluster.local_engine([two[0], Task("closure only", 1, 1, None)], 2) == "threads"
-    monkeypatch.setenv("HTRON_ENGINE", "threads")
-    assert cluster.local_engine(two, 2) == "threads"
     monkeypatch.setenv("HTRON_ENGINE", "procs")
     with pytest.raises(ValueError, match="HTRON_ENGINE must be one of .* got 'procs'"):
         cluster.local_engine(two, 2)
     with pytest.raises(ValueError, match="jobs must be a positive integer, got 0"):
         run_programs(two, 0)
-    monkeypatch.delenv("HTRON_ENGINE")
+    monkeypatch.setenv("HTRON_ENGINE", "processes")
     monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
     ran = {}
 

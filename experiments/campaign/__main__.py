@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -29,6 +30,7 @@ from experiments.common.provenance import add_allow_dirty_argument, refuse_dirty
 from experiments.common import results_index as index
 
 ROOT = index.ROOT
+CHECKPOINTS_ENV = "HTRON_CHECKPOINTS"  # experiments/paper/settings.py's (not imported here: it starts JAX)
 
 
 def _manifest(root, path):
@@ -64,28 +66,29 @@ def is_done(piece, root=ROOT, code=None) -> bool:
 
 
 def estimates(root=ROOT, code=None) -> tuple:
-    """([(index, piece, done, seconds)], scale, done count): a done piece's own wall
+    """([(index, piece, done, seconds)], scale, pieces it came from): a done piece's own wall
     time, a pending one's estimate scaled by how long the done ones took against theirs (a
     measured correction, once at least 5 are done), unless it was measured at today's code."""
     code = code or index.tree_fingerprint(root)
     rows = [(i, piece, is_done(piece, root, code)) for i, piece in enumerate(PIECES, 1)]
-    took = [(measured_estimate(p, root, True), p.estimate_s) for _, p, done in rows if done and not p.measured_today]
-    scale = sum(t for t, _ in took) / sum(e for _, e in took) if len(took) >= 5 else 1.0
-    return [(i, p, done, measured_estimate(p, root, True) if done else
-             p.estimate_s if p.measured_today else scale * p.estimate_s)
-            for i, p, done in rows], scale, sum(done for _, _, done in rows)
+    took = {i: measured_estimate(p, root, True) for i, p, done in rows if done}  # each manifest read once
+    old = [(took[i], p.estimate_s) for i, p, done in rows if done and not p.measured_today]
+    scale = sum(t for t, _ in old) / sum(e for _, e in old) if len(old) >= 5 else 1.0
+    return [(i, p, done, took[i] if done else p.estimate_s if p.measured_today else scale * p.estimate_s)
+            for i, p, done in rows], scale, len(old)
 
 
 def status_lines(root=ROOT) -> list:
     """One line per piece, done or pending, and the time left."""
     code = index.tree_fingerprint(root)
-    rows, scale, n_done = estimates(root, code)
+    rows, scale, n_scaled = estimates(root, code)
+    n_done = sum(done for _, _, done, _ in rows)
     lines = [f"{i:2d}. step {p.step}  {'done   ' if done else 'pending'}  {p.name:<40s} "
              f"{'took' if done else '~'}{s / 60:5.0f} min  python -m {' '.join(p.argv)}" for i, p, done, s in rows]
     left = sum(s for _, _, done, s in rows if not done)
     first = next((p.name for _, p, done, _ in rows if not done), None)
-    how = (f"the plan's estimates x {scale:.2f}, what the {n_done} done pieces took against theirs"
-           if n_done >= 5 else "the estimates of experiments/campaign/plan.py")
+    how = (f"the plan's older estimates x {scale:.2f}, what {n_scaled} done pieces took against theirs"
+           if n_scaled >= 5 else "the estimates of experiments/campaign/plan.py")
     lines.append(f"{n_done} of {len(PIECES)} pieces done at training code {code}; "
                  f"{len(PIECES) - n_done} pending, about {left / 3600:.1f} h on 2 cores ({how})"
                  f"{f'; next: {first}' if first else ''}")
@@ -237,7 +240,12 @@ def run(commit_to=None, source=None, only_step=None, allow_dirty=False):
         print(f"campaign [{i}/{len(PIECES)}] step {piece.step}: {piece.name} (~{mine / 60:.0f} "
               f"min; about {left / 3600:.1f} h left in all) started {time.strftime('%H:%M:%S')}", flush=True)
         t0 = time.time()
-        done = subprocess.run([sys.executable, "-m", *piece.argv, *(["--allow-dirty"] if allow_dirty else [])], cwd=ROOT)
+        env = dict(os.environ)
+        if piece.fresh_checkpoints:  # resumable on this machine, from scratch on a new one (its manifest says which)
+            env[CHECKPOINTS_ENV] = os.path.join(ROOT, "results", "checkpoints", "fresh",
+                                                re.sub(r"[^a-z0-9]+", "_", piece.name.lower()).strip("_"))
+        done = subprocess.run([sys.executable, "-m", *piece.argv, *(["--allow-dirty"] if allow_dirty else [])],
+                              cwd=ROOT, env=env)
         wall = time.time() - t0
         if done.returncode != 0:
             sys.exit(f"campaign: {piece.name} failed (exit {done.returncode}): python -m {' '.join(piece.argv)}")

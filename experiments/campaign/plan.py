@@ -38,6 +38,9 @@ class Piece:
     takes_choices: bool = False  # done when envs/calibrated.json and htron_jax/tuned.json hold the study's choices
     config_has: tuple = ()  # (key, value) pairs its manifest's config must hold
     measured_today: bool = False  # estimate_s measured at today's code: not scaled
+    # trains with checkpoints of its own (results/checkpoints/fresh/<slug>/), so that its manifest's
+    # wall is a from-scratch time the README can quote, rather than loading what earlier pieces trained
+    fresh_checkpoints: bool = False
 
     def paths(self) -> tuple:
         return self.commits or tuple(sorted({os.path.dirname(m) for m in self.manifests}))
@@ -142,7 +145,8 @@ PIECES = (
           (f"{SCAN}/360_beams_terrain_stride_8/manifest.json",), estimate_s=175),
     _bench("experiments.bench.reproduce", "results/bench/reproduce.json", 5),  # the wall times of the re-made targets
     # 8. SAC beside the six in Fig. 2 and Table 1, both presets
-    _paper("fig2", "calibrated", ("results/calibrated/fig2_with_sac/manifest.json",), 8, 4000, "--with-added"),
+    dataclasses.replace(_paper("fig2", "calibrated", ("results/calibrated/fig2_with_sac/manifest.json",), 8, 4000,
+                               "--with-added"), fresh_checkpoints=True),  # `make reproduce-fig2 WITH_ADDED=1`'s time
     _paper("table1", "calibrated", ("results/calibrated/table1_with_sac/manifest.json",), 8, 600, "--with-added"),
     _paper("fig2", "literal", ("results/fig2_with_sac/manifest.json",), 8, 4000, "--with-added"),
     _paper("table1", "literal", ("results/table1_with_sac/manifest.json",), 8, 450, "--with-added"),

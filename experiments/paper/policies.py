@@ -75,8 +75,9 @@ def _template(spec, env=None):
 
 
 def load_runs(folder, specs, env=None) -> dict:
-    """{(method, scenario): a run with `spec`, `policy` (leaves [seeds, sigmas, ...]), `wall_time_s`
-    and `metrics` (the gradient-step counter only)} for each spec of `specs`, from folder/policies.npz; None when the folder has no
+    """{(method, scenario): a run with `spec`, `policy` (leaves [seeds, sigmas, ...]), its `trainer`,
+    `wall_time_s` and `metrics` (the gradient-step counter only)} for each spec of `specs`, from
+    folder/policies.npz; None when the folder has no
     policies or its manifest names another key for any spec (other code or config: train instead)."""
     path, manifest = os.path.join(folder, FILE), os.path.join(folder, "manifest.json")
     if not (os.path.exists(path) and os.path.exists(manifest)):
@@ -89,7 +90,7 @@ def load_runs(folder, specs, env=None) -> dict:
     with np.load(path) as data:
         for spec in specs:
             name = f"{spec.method}/{spec.scenario}"
-            shapes, _ = _template(spec, env)
+            shapes, trainer = _template(spec, env)
             stored = json.loads(str(data[f"{name}/paths"]))
             if stored != _paths(shapes):
                 raise ValueError(f"{path}: {name}'s stored policy has leaves {stored}, today's network {_paths(shapes)}")
@@ -101,7 +102,7 @@ def load_runs(folder, specs, env=None) -> dict:
             policy = jax.tree.unflatten(jax.tree.structure(shapes), leaves)
             counted = f"{name}/{GRAD_STEPS_KEY}"
             out[(spec.method, spec.scenario)] = SimpleNamespace(
-                spec=spec, policy=policy, wall_time_s=float(data[f"{name}/wall_time_s"]),
+                spec=spec, policy=policy, trainer=trainer, wall_time_s=float(data[f"{name}/wall_time_s"]),
                 metrics={GRAD_STEPS_KEY: data[counted]} if counted in data.files else {})
     return out
 
@@ -118,9 +119,9 @@ def load_policy(folder, method, scenario, seed=0, deterministic=True, preset="ca
                          "make reproduce-fig2 writes it")
     if seed not in spec.seeds:
         raise ValueError(f"seed must be one of {list(spec.seeds)}, got {seed!r}")
-    _, trainer = _template(spec)
-    params = jax.tree.map(lambda x: x[spec.seeds.index(seed), 0], runs[(method, scenario)].policy)
-    return trainer.algorithm.make_policy(params, deterministic), spec
+    run = runs[(method, scenario)]
+    params = jax.tree.map(lambda x: x[spec.seeds.index(seed), 0], run.policy)
+    return run.trainer.algorithm.make_policy(params, deterministic), spec
 
 
 def fig2_runs(quick, jobs=None, preset="literal", backend="c", with_added=False, engine_fn=None):

@@ -95,8 +95,13 @@ def out_dir(target: str, quick: bool, preset: str = "literal", backend: str = DE
     return backend_folder(os.path.join(ROOT, *parts), backend)
 
 
+CHECKPOINTS_ENV = "HTRON_CHECKPOINTS"  # another folder for the targets' checkpoints (a shared disk; a fresh one)
+
+
 def checkpoint_dir():
-    return os.path.join(ROOT, "checkpoints")
+    """results/checkpoints/, or $HTRON_CHECKPOINTS: where every target's training programs
+    checkpoint and find the runs another target finished."""
+    return os.environ.get(CHECKPOINTS_ENV) or os.path.join(ROOT, "checkpoints")
 
 
 def sigma_for(method: str, figure: str) -> float:

@@ -1,10 +1,9 @@
 """Where training programs run: as tasks on a Dask distributed cluster (`--scheduler ADDRESS` or
-$DASK_SCHEDULER_ADDRESS); else, when two or more programs run at once, on a private cluster of
-local worker processes, one per program slot (the default where `distributed` is installed);
-else in threads of this process (experiments/sweeps/thread_pool.py; HTRON_ENGINE=threads asks
-for it). Two programs as threads of one process trained 1.27x slower each than in two pinned
-worker processes (results/bench/cluster.json, "fig2" size); results/bench/fig2_speed.json
-compares the engines on Fig. 2 itself. Where programs run changes no number.
+$DASK_SCHEDULER_ADDRESS); else in threads of this process (experiments/sweeps/thread_pool.py, the
+default), or, with HTRON_ENGINE=processes or pinned-processes, on a private cluster of local
+worker processes, one per program slot. Threads are the default because they were the fastest
+on Fig. 2 on 2 cores: 585 s, against 607 s in pinned processes and 691 s in processes sharing
+the CPUs (results/bench/fig2_speed.json). Where programs run changes no number.
 
 A cluster task trains one program from its checkpoint (runner.train_in_chunks) and returns its
 SweepResults; the driver writes every output exactly as in-process, so the files are the same
@@ -32,7 +31,7 @@ from experiments.sweeps.progress import ProgramLog
 
 ADDRESS_ENV = "DASK_SCHEDULER_ADDRESS"  # Dask's own name for it (dask.config's scheduler-address)
 ENGINE_ENV = "HTRON_ENGINE"  # how programs run without a scheduler (local_engine)
-ENGINES = ("processes", "pinned-processes", "threads")
+ENGINES = ("threads", "processes", "pinned-processes")
 CONNECT_TIMEOUT = "30s"
 
 
@@ -42,11 +41,11 @@ def scheduler_address(explicit: Optional[str] = None) -> Optional[str]:
 
 
 def local_engine(tasks, jobs: int) -> str:
-    """How programs run without a scheduler: $HTRON_ENGINE, default "processes" (local worker
-    processes sharing every CPU; "pinned-processes": each confined to its own CPUs); "threads"
-    where processes cannot help or cannot run: one program at a time, a task without a picklable
-    job, or no `distributed` installed."""
-    choice = os.environ.get(ENGINE_ENV, "").strip() or "processes"
+    """How programs run without a scheduler: $HTRON_ENGINE, default "threads"; "processes" (local
+    worker processes sharing every CPU) or "pinned-processes" (each confined to its own CPUs)
+    where they can run: two programs or more at once, each with a picklable job, and `distributed`
+    installed (else threads)."""
+    choice = os.environ.get(ENGINE_ENV, "").strip() or "threads"
     if choice not in ENGINES:
         raise ValueError(f"{ENGINE_ENV} must be one of {ENGINES}, got {choice!r}")
     if choice == "threads" or min(jobs, len(tasks)) < 2 or any(t.job is None for t in tasks):
