@@ -13,7 +13,8 @@ exactly what a newcomer runs, split into its set-up and its figure. The arms:
     processes         HEAD, programs in local worker processes sharing the CPUs (the default)
     pinned-processes  HEAD, worker processes each confined to its own CPU
 
-It records each arm's two walls, its manifest's per-program train times and compile seconds,
+The default engine's arm then times `QUICK=1 make reproduce-fig2` in the same clone (its own
+checkpoints and outputs: nothing of the full run is reused but the venv). It records each arm's walls, its manifest's per-program train times and compile seconds,
 the load average before and after, and whether HEAD's outputs reproduce the committed
 results/calibrated/fig2 (experiments/common/reproduced.py). The ratio of each HEAD arm's figure
 wall to the baseline's is read against the goal of 0.8. Run it on a quiet machine: the ratios
@@ -41,6 +42,7 @@ GOAL = 0.8  # HEAD's wall at most 0.8x the baseline's (issue 38)
 ARMS = {"baseline": None, "threads": "threads", "processes": "processes",
         "pinned-processes": "pinned-processes"}  # arm -> HTRON_ENGINE
 TIMEOUT_S = 3600
+DEFAULT_ENGINE = "threads"  # what `make reproduce-fig2` runs (experiments/sweeps/cluster.py): its arm also times QUICK=1
 
 
 def worktree(rev: str, parent: str) -> str:
@@ -89,6 +91,10 @@ def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: boo
         with redirect_stdout(io.StringIO()):
             lines = report(os.path.join(path, figure), repo=path)
         record["reproduction"] = {os.path.relpath(k, path) if os.path.isabs(k) else k: v for k, v in lines.items()}
+    if engine == DEFAULT_ENGINE and not quick:  # the README's smoke run, after the full one (nothing shared)
+        record["quick_reproduce_fig2_s"] = timed(["make", "reproduce-fig2"], path, {**env, "QUICK": "1"}, timeout_s,
+                                                 f"arm {name}: QUICK=1 make reproduce-fig2")
+        record["quick_from_scratch_s"] = round(venv_s + record["quick_reproduce_fig2_s"], 1)
     print(f"{name}: venv {venv_s:.0f} s, figure {figure_s:.0f} s (load {load_before[0]:.1f} -> "
           f"{record['loadavg_after'][0]:.1f})", flush=True)
     return record

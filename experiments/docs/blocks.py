@@ -8,6 +8,7 @@ naming the block and the field.
 from experiments.docs.render import Table
 from htron_jax import registry
 
+FIG2_SPEED = (("make reproduce-fig2", "results/bench/fig2_speed.json"),)
 OTHER_LABELS = {  # display names of the planner and run keys used in the results files
     "dwa": "DWA", "ego_graph": "Ego-graph",
     "calibrated/fig2": "make reproduce-fig2", "quick/calibrated/fig2": "QUICK=1 make reproduce-fig2",  # runs of reproduce.json
@@ -305,9 +306,21 @@ BLOCKS = {
         note=EQUIVALENCE_NOTE + " Learned rows: Welch intervals over seeds; the return margin is 10 % of C's mean."),
     "reproduce-times": Table(REPRODUCE_RUNS, columns=RUN_COLUMNS, note="One run each on the 2-core CPU. \"resumed saved runs\": the run loaded finished training runs from checkpoints (– where the manifest does not say). \"compile\": portable (experiments/common/portable_compile.py) or native; a native run predates the portable compile and is stale: its command re-makes it."),
     "bench-times": Table(BENCH_RUNS, columns=RUN_COLUMNS),
-    "quick-times": Table("results/bench/reproduce.json", rows="runs", where=(("key", ("quick/calibrated/fig2", "calibrated/fig2")),),
-                         columns=(("command", "`{key!l}`"), ("wall time s", "{wall_time_s:.0f}"),
-                                  ("from scratch", "{from_scratch}"), ("writes", "`results/{key}/`"))),
+    # the default command (programs in threads) from a fresh clone, quiet: `make bench-fig2-speed`
+    "quick-times": Table(FIG2_SPEED, columns=(
+        ("command", "`{key}`"), ("set-up (`make venv`) s", "{arms.threads.make_venv_s:.0f}"),
+        ("the figure s", "{arms.threads.make_reproduce_fig2_s:.0f}"),
+        ("from a fresh clone in all s", "{arms.threads.from_scratch_s:.0f}"), ("commit", "{arms.threads.commit:.10}"),
+        ("date", "{date_utc:.10}")),
+        note="One run on the 2-core CPU with nothing else running, from a fresh clone (no venv, no checkpoints)."),
+    "fig2-speed": Table("results/bench/fig2_speed.json", rows="arms", columns=(
+        ("arm", "{key}"), ("commit", "{commit:.10}"), ("`make venv` s", "{make_venv_s:.0f}"),
+        ("`make reproduce-fig2` s", "{make_reproduce_fig2_s:.0f}"), ("goal s", "{train_wall_time_s.goal:.0f}"),
+        ("terrain s", "{train_wall_time_s.terrain:.0f}"), ("obstacles s (both halves)", "{train_wall_time_s.obstacles:.0f}"),
+        ("load before → after", "{loadavg_before.0:.1f} → {loadavg_after.0:.1f}")),
+        note="One run each, one after the other, each from a fresh clone. Per scene: its programs' training "
+             "seconds (compile included), summed over the obstacle scene's two halves; the baseline trains the "
+             "obstacle scene as one program."),
     "speed-lidar": Table("results/bench/lidar.json", rows="kernels", columns=(
         ("piece (obstacle scene, batch 36)", "{key}"), ("median wall µs per env step", "{wall_us:.0f}"))),
     "speed-joint": Table("results/bench/joint.json", rows="scenarios", columns=(
