@@ -1,9 +1,8 @@
 """Where training programs run: as tasks on a Dask distributed cluster (`--scheduler ADDRESS` or
 $DASK_SCHEDULER_ADDRESS); else in threads of this process (experiments/sweeps/thread_pool.py, the
 default), or, with HTRON_ENGINE=processes or pinned-processes, on a private cluster of local
-worker processes, one per program slot. Threads are the default because they were the fastest
-on Fig. 2 on 2 cores: 585 s, against 607 s in pinned processes and 691 s in processes sharing
-the CPUs (results/bench/fig2_speed.json). Where programs run changes no number.
+worker processes, one per program slot. Threads are the default: they were the fastest on
+Fig. 2 on 2 cores (results/bench/fig2_speed.json). Where programs run changes no number.
 
 A cluster task trains one program from its checkpoint (runner.train_in_chunks) and returns its
 SweepResults; the driver writes every output exactly as in-process, so the files are the same
