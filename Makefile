@@ -115,7 +115,7 @@ bench-cluster: $(STAMP)
 bench-sac: $(STAMP)
 	timeout 10800 $(VPY) -m experiments.bench.sac $(ARGS) $(DIRTY_ARG)
 
-# `make reproduce-fig2` from a fresh clone: 3d3756a, then today's code with its programs as threads,
+# `make reproduce-fig2` from a fresh clone: the code before the portable compile, then today's code with its programs as threads,
 # in worker processes (the default) and in pinned worker processes (results/bench/fig2_speed.json).
 bench-fig2-speed: $(STAMP)
 	timeout 10800 $(VPY) -m experiments.bench.fig2_speed $(ARGS) $(DIRTY_ARG)

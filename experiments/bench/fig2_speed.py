@@ -1,14 +1,14 @@
 """`make reproduce-fig2` (the paper's six methods) from a fresh clone, today's code beside an
 earlier commit, on one machine in one run (results/bench/fig2_speed.json; `make bench-fig2-speed`).
 
-    python -m experiments.bench.fig2_speed [--baseline 3d3756a] [--arms baseline threads processes ...]
+    python -m experiments.bench.fig2_speed [--baseline REV] [--arms baseline threads processes ...]
 
 Each arm is a fresh `git worktree` (no venv, no checkpoints, no results but the committed ones)
 in which `make venv` and then `make reproduce-fig2` run, each timed, one arm after the other:
 exactly what a newcomer runs, split into its set-up and its figure. The arms:
 
-    baseline          the --baseline commit, as it ran then (3d3756a: before the portable
-                      compile and the obstacle split; its programs ran as threads)
+    baseline          the --baseline commit, as it ran then (default: fig2_speed_baseline.json's,
+                      the code before the portable compile and the obstacle split; threads)
     threads           HEAD, programs as threads of one process (HTRON_ENGINE=threads)
     processes         HEAD, programs in local worker processes sharing the CPUs (the default)
     pinned-processes  HEAD, worker processes each confined to its own CPU
@@ -38,7 +38,9 @@ from experiments.common.provenance import REPO_ROOT, add_allow_dirty_argument, a
 
 OUT = "results/bench/fig2_speed.json"
 FIGURE = "results/calibrated/fig2"
-GOAL = 0.8  # HEAD's wall at most 0.8x the baseline's (issue 38)
+GOAL = 0.8  # HEAD's wall at most 0.8x the baseline's
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "fig2_speed_baseline.json")) as _f:
+    BASELINE = json.load(_f)["baseline"]
 ARMS = {"baseline": None, "threads": "threads", "processes": "processes",
         "pinned-processes": "pinned-processes"}  # arm -> HTRON_ENGINE
 TIMEOUT_S = 3600
@@ -117,7 +119,7 @@ def summary(arms: dict) -> dict:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--baseline", default="3d3756a", help="the commit to compare with (default 3d3756a)")
+    parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default: fig2_speed_baseline.json's)")
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS), help="which arms, in this order")
     parser.add_argument("--timeout", type=int, default=TIMEOUT_S, help=f"seconds per arm (default {TIMEOUT_S})")
     parser.add_argument("--quick", action="store_true", help="QUICK=1 make reproduce-fig2 in every arm (a smoke test)")

@@ -143,7 +143,7 @@ PIECES = (
                                           "--updates", "120", "--jobs", "1", "--env", "n_beams=360",
                                           "lidar_terrain_stride=8", "--out", f"{SCAN}/360_beams_terrain_stride_8"),
           (f"{SCAN}/360_beams_terrain_stride_8/manifest.json",), estimate_s=175),
-    # make reproduce-fig2 from fresh clones, 3d3756a beside today's engines (the README's times): 2,664 s
+    # make reproduce-fig2 from fresh clones, the baseline beside today's engines (the README's times): 2,664 s
     # measured on 2026-12-25, quiet
     dataclasses.replace(_bench("experiments.bench.fig2_speed", "results/bench/fig2_speed.json", 2780),
                         measured_today=True),

@@ -310,11 +310,10 @@ BLOCKS = {
     "quick-times": Table(FIG2_SPEED, columns=(
         ("command", "`{key}`"), ("set-up (`make venv`) s", "{arms.threads.make_venv_s:.0f}"),
         ("the figure s", "{arms.threads.make_reproduce_fig2_s:.0f}"),
-        ("from a fresh clone in all s", "{arms.threads.from_scratch_s:.0f}"), ("commit", "{arms.threads.commit:.10}"),
-        ("date", "{date_utc:.10}")),
+        ("from a fresh clone in all s", "{arms.threads.from_scratch_s:.0f}"), ("date", "{date_utc:.10}")),
         note="One run on the 2-core CPU with nothing else running, from a fresh clone (no venv, no checkpoints)."),
     "fig2-speed": Table("results/bench/fig2_speed.json", rows="arms", columns=(
-        ("arm", "{key}"), ("commit", "{commit:.10}"), ("`make venv` s", "{make_venv_s:.0f}"),
+        ("arm", "{key}"), ("`make venv` s", "{make_venv_s:.0f}"),
         ("`make reproduce-fig2` s", "{make_reproduce_fig2_s:.0f}"), ("goal s", "{train_wall_time_s.goal:.0f}"),
         ("terrain s", "{train_wall_time_s.terrain:.0f}"), ("obstacles s (both halves)", "{train_wall_time_s.obstacles:.0f}"),
         ("load before → after", "{loadavg_before.0:.1f} → {loadavg_after.0:.1f}")),
