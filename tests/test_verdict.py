@@ -189,7 +189,7 @@ def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_
         fresh = ri.status(json.load(f), ri.today()) == "fresh"
     if not fresh:
         assert "results/verdict/manifest.json" in ri.pending()
-    for name in ("differences.csv", "differences.md", "rl_report.md") if fresh else ():
+    for name in ("differences.csv", "differences.md", "words.csv", "rl_report.md") if fresh else ():
         with open(os.path.join("results", "verdict", name)) as f:
             assert (tmp_path / name).read_text() == f.read(), name
     record = json.loads((tmp_path / "readout_manifest.json").read_text())
@@ -277,6 +277,26 @@ def test_words_say_equivalent_different_or_nothing_at_a_floor():
     assert diffs[("htron - reinforce", "goal rate")]["words"] == "no claim: both arms at 0 in every seed"
     no_scale = {(d["comparison"], d["metric"]): d for d in readout.differences(rows, ("ppo",))}
     assert no_scale[("htron - reinforce", "return")]["words"] == "undetermined (no scale for a margin)"
+
+
+def test_the_verdict_in_words_counts_each_comparisons_words_and_names_where():
+    """words.csv: per comparison and metric, how many reads say higher, lower, equivalent,
+    undetermined or nothing; a goal-rate margin is printed in percentage points."""
+    rng = np.random.default_rng(2)
+    results = [fake(m, np.repeat((base + 0.01 * rng.normal(size=20))[:, None], 20, 1), np.zeros((20, 20)))
+               for m, base in (("htron", 100.0), ("reinforce", 100.0), ("ppo", 150.0))]
+    rows = [dict(row, cell=name) for name in ("fig2/goal", "fig2/terrain")
+            for row in readout.per_seed_rows(c.Cell(name, "chosen", "goal", (), (("1x", 20),)), results)]
+    diffs = readout.differences(rows, ("ppo",), {"fig2/goal": 200.0, "fig2/terrain": 200.0})
+    counts = {(w["comparison"], w["metric"]): w for w in readout.word_counts(diffs)}
+    best = counts[("htron - best gaussian", "return")]
+    assert (best["first_lower"], best["first_higher"], best["read_outs"]) == (2, 0, 2)
+    assert best["first_lower_in"] == "fig2/goal 1x; fig2/terrain 1x" and best["summary"] == "lower 2 (of 2)"
+    assert best["label"] == "HTRON - best Gaussian (PPO)"
+    assert counts[("htron - reinforce", "return")]["summary"] == "equivalent 2 (of 2)"
+    assert counts[("htron - reinforce", "goal rate")]["no_claim"] == 2
+    goal = next(d for d in diffs if d["comparison"] == "htron - best gaussian" and d["metric"] == "goal rate")
+    assert readout.shown_words(dict(goal, words="equivalent within +-0.05")) == "equivalent within +-5 pp"
 
 
 def test_sac_trains_in_a_program_of_its_own_per_cell_and_results_come_back_in_cell_order():

@@ -31,7 +31,7 @@ from experiments.common.rows import load_rows
 from experiments.verdict import readout, rl, slices
 from experiments.verdict.scales import cell_scales
 
-OUTPUTS = ["differences.csv", "differences.md", "verdict.png", "which_method.csv", "rl_report.csv", "rl_report.md",
+OUTPUTS = ["differences.csv", "differences.md", "words.csv", "verdict.png", "which_method.csv", "rl_report.csv", "rl_report.md",
            "profiles.png"]
 SCALE_TYPES = dict(random_return=float, dwa_return=float, ego_graph_return=float, planner_return=float, episodes=int)
 
@@ -75,7 +75,7 @@ def load_scales(path) -> dict:
 
 
 def write_tables(folder, rows, check, last, scales):
-    """differences.csv/.md, verdict.png, the user's table (which_method.csv) and the RL report
+    """differences.csv/.md, the verdict in words (words.csv), verdict.png, the user's table (which_method.csv) and the RL report
     (rl_report.csv/.md, profiles.png) from the per-seed rows and the cells' scales; returns the markdown."""
     diffs = readout.differences(rows, readout.load_ranking(), {c: s["scale"] for c, s in scales.items()})
     for d in diffs:
@@ -90,6 +90,7 @@ def write_tables(folder, rows, check, last, scales):
     rl.plot_profiles(rows, usable, os.path.join(folder, "profiles.png"))
     atomic_write_csv(os.path.join(folder, "which_method.csv"), which)
     atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
+    atomic_write_csv(os.path.join(folder, "words.csv"), readout.word_counts(diffs))
     atomic_write_text(os.path.join(folder, "differences.md"), readout.markdown(diffs))
     readout.plot(diffs, os.path.join(folder, "verdict.png"))
     return md

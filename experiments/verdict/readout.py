@@ -144,7 +144,7 @@ def differences(rows, ranking, scales=None) -> list:
         for k in ("a", "b", "welch_p", "goal_rate"):
             d.pop(k)
         d["holm_p"] = d.pop("welch_p_holm")
-        d.update(holm_rejects=bool(d["holm_p"] < ALPHA), read_outs_so_far=len(family))
+        d.update(holm_rejects=bool(d["holm_p"] < ALPHA), read_outs_so_far=len(family), shown_words=shown_words(d))
     return family
 
 
@@ -207,11 +207,49 @@ def markdown(diffs) -> str:
             return (f"{scale * d['diff']:+.{digits}f} [{scale * d['low']:+.{digits}f}, {scale * d['high']:+.{digits}f}]"
                     f" ({scale * d['resolvable']:.{digits}f})")
 
-        def said(d, scale):
-            return d["words"].replace(f"+-{d['margin']:g}", f"+-{scale * d['margin']:.3g}") if d["margin"] else d["words"]
         lines.append(f"| {cell} | {read} | {_label(comparison, method, baseline)} | {fmt(m['return'], 1, 1)} | "
-                     f"{said(m['return'], 1)} | {fmt(m['goal rate'], 100, 1)} pp | {said(m['goal rate'], 100)} |")
+                     f"{m['return']['shown_words']} | {fmt(m['goal rate'], 100, 1)} pp | {m['goal rate']['shown_words']} |")
     return "\n".join(lines) + "\n"
+
+
+def shown_words(d) -> str:
+    """A read-out's words as the tables print them: a goal-rate margin in percentage points
+    ("equivalent within +-5 pp"), a return margin in return units."""
+    if not d["margin"]:
+        return d["words"]
+    shown = f"+-{100 * d['margin']:.3g} pp" if d["metric"] == "goal rate" else f"+-{d['margin']:.3g}"
+    return d["words"].replace(f"+-{d['margin']:g}", shown)
+
+
+WORD_KINDS = ("first higher", "first lower", "equivalent", "undetermined", "no claim")
+
+
+def _kind(d) -> str:
+    """Which of WORD_KINDS a read-out's words are (a difference inside the margin is a difference)."""
+    if d["words"].startswith("different"):
+        return "first higher" if d["diff"] > 0 else "first lower"
+    return next(k for k in ("equivalent", "undetermined", "no claim") if d["words"].startswith(k))
+
+
+def word_counts(diffs) -> list:
+    """The verdict in words: per comparison and metric, in how many (cell, read)s its words say the
+    first method is higher, lower, equivalent, undetermined or nothing (a floor), and where; the
+    `summary` is what the headline prints ("lower 7, undetermined 1 (of 8)")."""
+    groups = {}
+    for d in diffs:
+        groups.setdefault((d["comparison"], d["metric"]), []).append(d)
+    out = []
+    for (comparison, metric), group in groups.items():
+        where = {k: [f"{d['cell']} {d['read']}" for d in group if _kind(d) == k] for k in WORD_KINDS}
+        baselines = list(dict.fromkeys(d["baseline"] for d in group))  # the best Gaussian may differ by cell
+        label = _label(comparison, group[0]["method"], baselines[0]) if len(baselines) == 1 else (
+            "HTRON - best Gaussian (" + ", ".join(registry.get(b).short_label for b in baselines) + ")")
+        said = ", ".join(f"{k.replace('first ', '')} {len(v)}" for k, v in where.items() if v)
+        out.append(dict(comparison=comparison, label=label, method=group[0]["method"], baselines=" ".join(baselines),
+                        metric=metric, read_outs=len(group), summary=f"{said} (of {len(group)})",
+                        **{k.replace(" ", "_"): len(v) for k, v in where.items()},
+                        **{k.replace(" ", "_") + "_in": "; ".join(v) for k, v in where.items()}))
+    return out
 
 
 def plot(diffs, path):
