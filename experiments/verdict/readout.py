@@ -144,7 +144,8 @@ def differences(rows, ranking, scales=None) -> list:
         for k in ("a", "b", "welch_p", "goal_rate"):
             d.pop(k)
         d["holm_p"] = d.pop("welch_p_holm")
-        d.update(holm_rejects=bool(d["holm_p"] < ALPHA), read_outs_so_far=len(family), shown_words=shown_words(d))
+        d.update(holm_rejects=bool(d["holm_p"] < ALPHA), read_outs_so_far=len(family), shown_words=shown_words(d),
+                 label=_label(d["comparison"], d["method"], d["baseline"]))
     return family
 
 
@@ -207,7 +208,7 @@ def markdown(diffs) -> str:
             return (f"{scale * d['diff']:+.{digits}f} [{scale * d['low']:+.{digits}f}, {scale * d['high']:+.{digits}f}]"
                     f" ({scale * d['resolvable']:.{digits}f})")
 
-        lines.append(f"| {cell} | {read} | {_label(comparison, method, baseline)} | {fmt(m['return'], 1, 1)} | "
+        lines.append(f"| {cell} | {read} | {m['return']['label']} | {fmt(m['return'], 1, 1)} | "
                      f"{m['return']['shown_words']} | {fmt(m['goal rate'], 100, 1)} pp | {m['goal rate']['shown_words']} |")
     return "\n".join(lines) + "\n"
 
