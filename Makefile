@@ -42,8 +42,9 @@ $(STAMP): pyproject.toml
 # cores cannot use (~10 % of the suite). test-all compiles as users do. A --quick run of
 # experiments.paper compiles the same way (experiments/common/cli.py's QUICK_XLA_FLAGS; a test checks they agree).
 TEST_XLA_FLAGS := $(strip $(XLA_FLAGS) --xla_backend_optimization_level=0 --xla_cpu_parallel_codegen_split_count=1)
+# --durations: each run lists its slowest tests, so a slower suite says where the time went.
 test: $(STAMP)
-	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile tests
+	XLA_FLAGS="$(TEST_XLA_FLAGS)" $(VPY) -m pytest -q -m "not slow" -n 2 --dist loadfile --durations=20 tests
 
 # Everything, compiled as users compile (full optimisation), on two workers as make test.
 test-all: $(STAMP)

@@ -32,3 +32,14 @@ def test_every_program_of_a_threaded_run_prints_its_line(capsys):
     assert "2 programs, about" in err and "program 1/2 done:" in err and "program 2/2 done:" in err
     with pytest.raises(ValueError, match="jobs must be a positive integer"):
         run_in_threads([_task("x", 1)], 0)
+
+
+@pytest.mark.parametrize("jobs", [0, -1, 1.5, True, "2"])
+def test_every_runner_refuses_a_bad_jobs_naming_it(jobs):
+    """One check (thread_pool.check_jobs) serves the threads, the cluster engines and run_commands."""
+    from experiments.sweeps.cluster import run_programs
+    from experiments.sweeps.many import run_commands
+
+    for run in (lambda: run_in_threads([], jobs), lambda: run_programs([], jobs), lambda: run_commands([], None, jobs)):
+        with pytest.raises(ValueError, match=f"jobs must be a positive integer, got {jobs!r}"):
+            run()

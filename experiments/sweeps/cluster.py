@@ -62,8 +62,7 @@ def run_programs(tasks, jobs: int, scheduler: Optional[str] = None, engine_fn: O
     Either way `engine_fn(record)` (when given) gets the run's record (engine, resources, workers),
     for the caller's manifest (provenance.manifest(..., engine=records)); nothing is kept here.
     """
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    thread_pool.check_jobs(jobs)
     report = engine_fn or (lambda record: None)
     address = scheduler_address(scheduler)
     engine = local_engine(tasks, jobs) if address is None else None

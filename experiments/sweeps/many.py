@@ -17,6 +17,7 @@ import shlex
 import time
 
 from experiments.sweeps import cli as sweep
+from experiments.sweeps import thread_pool
 from experiments.sweeps.programs import train_cells
 
 
@@ -32,8 +33,7 @@ def run_commands(argvs, checkpoint_dir: str, jobs=None) -> list:
         raise ValueError(f"run_commands: two commands write to the same folder ({outs})")
     if jobs is None:
         jobs = max(1, min(4, os.cpu_count() or 1))
-    if jobs < 1:
-        raise ValueError(f"run_commands: jobs must be >= 1, got {jobs}")
+    thread_pool.check_jobs(jobs)
     cells = [cell for c in commands for cell in c.cells]
     engine = []  # how the shared programs ran, in every command's manifest
     results, program_of = train_cells(cells, checkpoint_dir, jobs, engine_fn=engine.append)

@@ -25,6 +25,13 @@ class Task(NamedTuple):
     job: Optional[tuple] = None
 
 
+def check_jobs(jobs) -> int:
+    """`jobs` (programs at once) if it is a positive integer; the one check of every runner."""
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    return jobs
+
+
 def run_in_threads(tasks, jobs: int):
     """Results of `tasks` in their order, `jobs` at once. Each C physics pool gets
     cpu_count // (programs running or waiting, at most jobs) threads: when one of two programs
@@ -33,8 +40,7 @@ def run_in_threads(tasks, jobs: int):
 
     from tqdm import tqdm
 
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    check_jobs(jobs)
     bar = tqdm(total=sum(t.num_updates * t.episodes_per_update for t in tasks), unit="ep",
                dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
     log = ProgramLog(tasks, jobs, write=lambda line: tqdm.write(line, file=sys.stderr))
