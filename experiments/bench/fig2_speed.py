@@ -33,8 +33,8 @@ import tempfile
 import time
 from contextlib import redirect_stdout
 
-from experiments.common.provenance import REPO_ROOT, add_allow_dirty_argument, atomic_write_json, manifest, \
-    refuse_dirty_tree
+from experiments.common import revisions
+from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 OUT = "results/bench/fig2_speed.json"
 FIGURE = "results/calibrated/fig2"
@@ -45,14 +45,6 @@ ARMS = {"baseline": None, "threads": "threads", "processes": "processes",
         "pinned-processes": "pinned-processes"}  # arm -> HTRON_ENGINE
 TIMEOUT_S = 3600
 DEFAULT_ENGINE = "threads"  # what `make reproduce-fig2` runs (experiments/sweeps/cluster.py): its arm also times QUICK=1
-
-
-def worktree(rev: str, parent: str) -> str:
-    """A detached worktree of `rev` under `parent` (fresh: no checkpoints, no untracked results)."""
-    path = os.path.join(parent, rev.replace("/", "_"))
-    subprocess.run(["git", "worktree", "add", "--detach", "--force", path, rev], cwd=REPO_ROOT, check=True,
-                   capture_output=True)
-    return path
 
 
 def timed(argv, cwd, env, timeout_s, what):
@@ -66,7 +58,7 @@ def timed(argv, cwd, env, timeout_s, what):
 def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: bool = False) -> dict:
     """One arm from a fresh clone: the walls of `make venv` and `make reproduce-fig2`, what the
     figure's manifest says of its programs, and (today's code) its reproduction of the committed files."""
-    path = worktree(rev, os.path.join(parent, name))
+    path = revisions.worktree(rev, os.path.join(parent, name, rev.replace("/", "_")))
     env = {k: v for k, v in os.environ.items() if k not in ("DASK_SCHEDULER_ADDRESS", "HTRON_ENGINE", "VIRTUAL_ENV",
                                                             "PYTHONPATH", "MAKEFLAGS", "MAKELEVEL")}
     if engine:
@@ -74,8 +66,7 @@ def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: boo
     if quick:
         env["QUICK"] = "1"
     figure = os.path.join("results/quick", os.path.relpath(FIGURE, "results")) if quick else FIGURE
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=path, capture_output=True, text=True,
-                            check=True).stdout.strip()
+    commit = revisions.head(path)
     print(f"{name}: {commit[:10]}, engine {engine or 'as at that commit'} ...", flush=True)
     venv_s = timed(["make", "venv"], path, env, timeout_s, f"arm {name}: make venv")
     load_before = list(os.getloadavg())
@@ -128,8 +119,7 @@ def main(argv=None):
     if args.timeout < 1:
         parser.error(f"--timeout must be >= 1, got {args.timeout}")
     refuse_dirty_tree(args.allow_dirty, args.out)
-    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
-                          check=True).stdout.strip()
+    head = revisions.head()
     parent = tempfile.mkdtemp(prefix="fig2_speed_")
     arms, t0 = {}, time.perf_counter()
     try:
@@ -138,7 +128,7 @@ def main(argv=None):
             arms[name] = run_arm(name, rev, ARMS[name], parent, args.timeout, args.quick)
     finally:
         shutil.rmtree(parent, ignore_errors=True)
-        subprocess.run(["git", "worktree", "prune"], cwd=REPO_ROOT, capture_output=True)
+        revisions.prune_worktrees()
     report = manifest(config={"baseline": args.baseline, "arms": args.arms, "quick": args.quick, "figure": FIGURE,
                               "commands_per_arm": ["make venv", "make reproduce-fig2"]},
                       seeds=list(range(6)), wall_time_s=time.perf_counter() - t0)

@@ -22,7 +22,6 @@ import importlib.util
 import os
 import resource
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +30,7 @@ import envs
 from envs import lidar
 from envs.geometry import quat_to_mat
 from envs.rewards import reward_terms
+from experiments.common import revisions
 from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
 
@@ -41,9 +41,11 @@ def _cpu_s():
 
 def load_lidar_at(rev: str):
     """`envs/lidar.py` as it is at git revision `rev`, as a fresh module."""
-    src = subprocess.run(["git", "show", f"{rev}:envs/lidar.py"], check=True, capture_output=True, text=True).stdout
+    src = revisions.file_at(rev, "envs/lidar.py")
+    if src is None:
+        raise SystemExit(f"--baseline-rev {rev!r}: git has no envs/lidar.py at that revision")
     path = os.path.join(tempfile.mkdtemp(prefix="bench_lidar_"), "lidar_baseline.py")
-    with open(path, "w") as f:
+    with open(path, "wb") as f:
         f.write(src)
     spec = importlib.util.spec_from_file_location("lidar_baseline", path)
     module = importlib.util.module_from_spec(spec)

@@ -18,8 +18,8 @@ import io
 import json
 import math
 import os
-import subprocess
 
+from experiments.common import revisions
 from experiments.common.provenance import REPO_ROOT
 
 IDENTICAL = "byte-identical to the committed results"
@@ -33,11 +33,7 @@ def is_timing(name: str) -> bool:
 
 def committed_bytes(rel: str, repo: str = REPO_ROOT):
     """The file `rel` (repo-relative) as committed at HEAD, or None if HEAD has no such file."""
-    try:
-        out = subprocess.run(["git", "show", f"HEAD:{rel}"], cwd=repo, capture_output=True)
-    except OSError:  # no git: nothing to compare with
-        return None
-    return out.stdout if out.returncode == 0 else None
+    return revisions.file_at("HEAD", rel, repo)
 
 
 def _number(text):

@@ -13,11 +13,10 @@ import functools
 import glob
 import json
 import os
-import subprocess
-import tarfile
 import tempfile
 
 from experiments.common.portable_compile import PORTABLE_XLA_FLAGS, XLA_POOL_THREADS, compile_kind
+from experiments.common import revisions
 from experiments.common.fingerprint import tree_fingerprint
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -51,14 +50,7 @@ def _is_manifest(path: str) -> bool:
 def training_code_at(commit: str):
     """The training-code digest of `commit`'s tree (None if git does not have it)."""
     with tempfile.TemporaryDirectory() as tmp:
-        archive = os.path.join(tmp, "code.tar")
-        made = subprocess.run(["git", "archive", "--format=tar", "-o", archive, commit, "envs", "htron_jax"],
-                              cwd=ROOT, capture_output=True, timeout=60)
-        if made.returncode != 0:
-            return None
-        with tarfile.open(archive) as tar:
-            tar.extractall(tmp, filter="data")
-        return tree_fingerprint(tmp)
+        return tree_fingerprint(tmp) if revisions.tree_at(commit, tmp, ("envs", "htron_jax"), ROOT) else None
 
 
 def today() -> str:
