@@ -6,6 +6,7 @@ naming the block and the field.
 """
 
 from experiments.docs.render import Table
+from experiments.docs.verdict_blocks import VERDICT_BLOCKS
 from htron_jax import registry
 
 FIG2_SPEED = (("make reproduce-fig2", "results/bench/fig2_speed.json"),)
@@ -85,54 +86,6 @@ def end_states(path):
         note="Share of Table 1's episodes, % [95 % Wilson interval]; d is the end point's distance to the goal, d0 the start's.")
 
 
-DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
-DIFF_PP = "{diff:+.1P} [{low:+.1P}, {high:+.1P}] ({resolvable:.1P})"
-HOLM = "{holm_p:.3f}"
-VERDICT_NOTE = ("The comparison's first method minus the other: difference of seed means [95 % Welch interval] (in "
-                "brackets after it, the smallest difference the seeds resolve with 80 % power at two-sided 5 %, from the "
-                "noncentral t). Holm p: the Welch p-value adjusted over the verdict's whole family (amendment 14: 74 "
-                "read-outs declared, those not read yet counted as p = 1; family-wise 5 %: Holm p < 0.05). Goal rate in "
-                "percentage points. Each read-out's words (different, equivalent within a margin, undetermined, no "
-                "claim at a floor) are in `results/verdict/differences.md`.")
-
-
-def verdict(cells=None, columns=(("cell", "{cell}"), ("read", "{read}"), ("comparison", "{comparison}"),
-                                  ("other", "{baseline!l}"))):
-    where = (("cell", cells),) if cells else ()
-    return Table("results/verdict/differences.csv", where=where, columns=columns,
-                 pivot=("metric", (("return", "return", DIFF), ("return", "return: Holm p", HOLM),
-                                   ("goal rate", "goal rate (pp)", DIFF_PP), ("goal rate", "goal rate: Holm p", HOLM)), DIFF),
-                 note=VERDICT_NOTE)
-
-
-WHICH_RATE = "{%s_goal_rate:.1P} %% [{%s_goal_low:.1P}, {%s_goal_high:.1P}]"
-
-
-def which_method(path, seeds):
-    """The user's table (protocol amendment 13): per scene and budget, the method to pick and HTRON."""
-    return Table(path, columns=(
-        ("scene", "{scenario}"), ("budget", "{budget}"), ("pick", "{best!l}"),
-        ("its goal rate [95 % CI]", WHICH_RATE % ("best", "best", "best")), ("its return", "{best_return:.0f}"),
-        ("HTRON's goal rate [95 % CI]", WHICH_RATE % ("htron", "htron", "htron")), ("HTRON's return", "{htron_return:.0f}"),
-        ("methods compared", "{methods}")),
-        note=f"The pick: the highest mean goal rate of the last 20 training episodes over {seeds} seeds (ties: the "
-             "highest mean last-20 return). Goal rates pool those episodes; the interval resamples whole seeds "
-             "(10,000 resamples). Budget 1x: the paper's 120 episodes x 300 steps; 10x: 1,200 episodes.")
-
-
-SIGMA_DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
-
-
-def control(path, sigma):
-    return Table(path, where=(("sigma", (sigma,)),), columns=(
-        ("method", "{method!l}"), ("delta", "{delta:.0f}"),
-        ("seeds ever at the global goal [95 % CI]", "{ever_global:.0P} % [{ever_global_lo:.0P}, {ever_global_hi:.0P}]"),
-        ("... within 120 episodes", "{ever_global_by_paper_budget:.0P} %"),
-        ("global-goal rate, last 20 episodes [95 % CI]", "{last_global_rate:.1P} % [{last_global_rate_lo:.1P}, {last_global_rate_hi:.1P}]"),
-        ("local-goal rate, last 20", "{last_local_rate:.1P} %")),
-        note="20 seeds per row, 1,000 one-episode updates, sigma %s. Wilson intervals." % sigma)
-
-
 EQUIVALENCE_NOTE = ("Equivalence (TOST, margins declared in protocol amendment 10: ±5 percentage points for rates, ±10 % of "
                     "C's mean for returns): 'equivalent within margin' when the 90 % interval lies inside the margin, "
                     "'different' when the 95 % interval excludes 0, else 'undetermined'. Seeds for the margin: seeds per "
@@ -186,41 +139,6 @@ BLOCKS = {
     "table1-literal": table1("results/table1/table1.csv"),
     "endstates-calibrated": end_states("results/calibrated/table1/table1.csv"),
     "endstates-literal": end_states("results/table1/table1.csv"),
-    "verdict": verdict(),
-    "which-method-fig2": which_method("results/calibrated/fig2/which_method.csv", 6),
-    "which-method-fig2-literal": which_method("results/fig2/which_method.csv", 6),
-    "which-method-verdict": which_method("results/verdict/which_method.csv", 20),
-    "sigma-test": Table("results/sigma/differences.csv", columns=(("sigma", "{sigma}"), ("HTRON minus", "{comparison}")),
-                        pivot=("metric", (("return", "return", SIGMA_DIFF), ("return", "return: Holm p", HOLM),
-                                          ("goal rate", "goal rate (pp)", DIFF_PP), ("goal rate", "goal rate: Holm p", HOLM)),
-                               SIGMA_DIFF),
-                        note="Goal reaching, calibrated preset, 20 seeds, 120 episodes; last-20 return and goal rate. "
-                             "Difference of seed means [95 % Welch interval] (resolves: 80 % power at two-sided 5 %); "
-                             "Holm p over the test's 16 read-outs."),
-    "headline": verdict(("budget",), columns=(("training budget", "{read}"), ("comparison", "{comparison}"),
-                                              ("other", "{baseline!l}"))),
-    "control-start-0": control("results/control/cells.csv", "0.25"),
-    "control-start-2": control("results/control/start_2_2/cells.csv", "0.25"),
-    "control-diagnosis": Table("results/control/diagnosis/diagnosis.csv", columns=(
-        ("variant", "{variant}"), ("global-goal episodes", "{global_episodes}"), ("seeds", "{seeds_ever_global}/20"),
-        ("last-20 global", "{last20_global_rate:.1P} %"), ("last-20 local", "{last20_local_rate:.1P} %"),
-        ("grad inf-norm before clip: global / local", "{grad_inf_norm_global_eps:.0f} / {grad_inf_norm_local_eps:.0f}"))),
-    "mechanism": Table("results/mechanism/exploration.csv", columns=(("scenario", "{scenario}"), ("sigma", "{sigma}")),
-                       pivot=("head", (("cauchy", "Cauchy: halfway % [CI]"), ("gaussian", "Gaussian: halfway % [CI]"),
-                                       ("cauchy", "Cauchy: actions at the bound", "{at_bound_linear:.1P} %"),
-                                       ("gaussian", "Gaussian: actions at the bound", "{at_bound_linear:.1P} %")),
-                              "{reached_halfway:.1P} [{reached_halfway_lo:.1P}, {reached_halfway_hi:.1P}]"),
-                       note="The initial policy: 8 network inits x 125 episodes per cell, actions sampled and clipped as in training."),
-    "ablation": Table("results/ablation/summary.csv", where=(("read", ("1x", "10x")),), columns=(
-        ("method", "{method!l}"), ("read", "{read}"), ("variant", "{variant}"),
-        ("last-20 return", "{final_return_mean:.0f} ± {final_return_ci95:.0f}"),
-        ("minus paper [95 % CI] (resolves)", "{final_return_minus_paper:+.0f} [{final_return_minus_paper_low:+.0f}, "
-                                             "{final_return_minus_paper_high:+.0f}] ({final_return_resolvable:.0f})"),
-        ("Holm p", "{final_return_minus_paper_holm_p:.2f}"),
-        ("goal rate", "{goal_fraction_mean:.1P} %"), ("seeds ever at goal", "{seeds_reaching_goal}/{n_seeds}")),
-        note="Ablations, not the paper's method. 6 seeds; mean ± 95 % t; differences from the paper variant with 95 % "
-             "Welch intervals, the smallest difference the seeds resolve (80 % power, two-sided 5 %) and the Holm p over "
-             "all the ablation's read-outs (family-wise 5 %: Holm p < 0.05)."),
     "study-planners": Table("results/study/planners.csv", columns=(("scenario", "{scenario}"), ("axis", "{axis}"), ("value", "{value}")),
                             pivot=("planner", (("dwa", "DWA success % (paper)"), ("ego_graph", "Ego-graph success % (paper)"),
                                                ("dwa", "DWA: R1", "{r1_pass}"), ("ego_graph", "Ego-graph: R1", "{r1_pass}")),
@@ -351,4 +269,5 @@ BLOCKS = {
         ("batch", "{batch}"), ("raw env steps/s", "{raw_env.steps_per_s:.0f}"),
         *((m.short_label, "{%s.ratio_to_raw:.2f}" % m.name) for m in PAPER_METHODS)),
         note="Training env steps/s over raw env stepping at the same batch (goal scene, C backend)."),
+    **VERDICT_BLOCKS,
 }
