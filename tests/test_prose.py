@@ -1,6 +1,6 @@
-"""The verdict's prose, held to its files: each sentence below must be in its page word for word,
-and what it says must hold in the committed results. A re-made verdict that moves a finding
-fails here until the sentence is rewritten. Standard library only (no JAX)."""
+"""The docs' findings in prose, held to their files: each sentence below must be in its page word
+for word, and what it says must hold in the committed results. A re-made result that moves a
+finding fails here until the sentence is rewritten. Standard library only (no JAX)."""
 
 from __future__ import annotations
 
@@ -149,7 +149,33 @@ def planners_beat_every_learner_in_every_scene():
     return ok
 
 
+def fig3_takes_htron_and_the_cauchy_rows_from_fig2():
+    import json
+
+    ok = True
+    for preset in ("results/calibrated", "results"):
+        with open(os.path.join(ROOT, preset, "fig3", "manifest.json")) as f:
+            resumed = json.load(f)["resumed_updates"]
+        fig2 = {(r["scenario"], r["method"]): r for r in _rows(f"{preset}/fig2/summary.csv")}
+        for r in _rows(f"{preset}/fig3/summary.csv"):
+            if r["method"] in ("htron", "ppo_cauchy", "trpo_cauchy"):
+                ok &= resumed[f"{r['method']}/{r['scenario']}"] > 0
+                ok &= r["final_return_mean"] == fig2[(r["scenario"], r["method"])]["final_return_mean"]
+    return ok
+
+
+def at_10x_the_gaussian_and_cauchy_ppo_trpo_learn_and_htron_reinforce_never():
+    rate = {r["method"]: float(r["final_success_rate"]) for r in _rows("results/calibrated/budget/summary.csv")}
+    return all(rate[m] > 0 for m in ("ppo", "trpo", "ppo_cauchy", "trpo_cauchy")) and \
+        rate["htron"] == rate["reinforce"] == 0
+
+
 CLAIMS = [
+    ("docs/results.md", "Its HTRON and Cauchy rows are the runs of Fig. 2 above, loaded from their checkpoints.",
+     fig3_takes_htron_and_the_cauchy_rows_from_fig2),
+    ("docs/results.md", "Given the time, PPO, TRPO and their Cauchy variants learn to reach the goal in the calibrated "
+                        "preset; HTRON and Gaussian Reinforce never reach it in their last 20 episodes.",
+     at_10x_the_gaussian_and_cauchy_ppo_trpo_learn_and_htron_reinforce_never),
     ("README.md", "HTRON's return is lower than PPO's (the best Gaussian baseline) in every read but the obstacle "
                   "scene, where nothing learns and the difference is undetermined.",
      htron_below_ppo_but_in_the_obstacle_scene),
@@ -197,6 +223,6 @@ CLAIMS = [
 
 
 @pytest.mark.parametrize("page, sentence, holds", CLAIMS, ids=[c[2].__name__ for c in CLAIMS])
-def test_the_verdicts_prose_says_what_its_files_hold(page, sentence, holds):
+def test_the_prose_says_what_its_files_hold(page, sentence, holds):
     assert sentence in _page(page), f"{page} no longer says: {sentence!r} (rewrite this claim's check too)"
     assert holds(), f"{page}: the results no longer support: {sentence!r}"
