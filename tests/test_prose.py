@@ -134,6 +134,11 @@ def twenty_seed_picks_are_ppo_or_its_cauchy_twin_and_10x_reaches_the_goal_mostly
         _where(_words()[("ppo_cauchy - ppo", "goal rate")], "first_higher") == set()
 
 
+def no_learner_reaches_the_goal_often_at_the_papers_budget():
+    paths = (f"{VERDICT}/which_method.csv", "results/calibrated/fig2/which_method.csv", "results/fig2/which_method.csv")
+    return all(float(r["best_goal_rate"]) < 0.1 for p in paths for r in _rows(p) if r["budget"] == "1x")
+
+
 def no_literal_learner_reaches_the_goal():
     return all(float(r["best_goal_rate"]) == 0 for r in _rows("results/fig2/which_method.csv"))
 
@@ -171,6 +176,14 @@ def at_10x_the_gaussian_and_cauchy_ppo_trpo_learn_and_htron_reinforce_never():
 
 
 CLAIMS = [
+    ("README.md", "No learner reaches the goal often at the paper's budget;",
+     no_learner_reaches_the_goal_often_at_the_papers_budget),
+    ("docs/verdict.md", "At the paper's budget no learner reaches the goal often",
+     no_learner_reaches_the_goal_often_at_the_papers_budget),
+    ("README.md", "The 20-seed cells pick PPO or PPO (Cauchy) in every scene",
+     twenty_seed_picks_are_ppo_or_its_cauchy_twin_and_10x_reaches_the_goal_mostly),
+    ("README.md", "DWA and the ego-graph planner succeed far more often than any learner in every scene.",
+     planners_beat_every_learner_in_every_scene),
     ("docs/results.md", "Its HTRON and Cauchy rows are the runs of Fig. 2 above, loaded from their checkpoints.",
      fig3_takes_htron_and_the_cauchy_rows_from_fig2),
     ("docs/results.md", "Given the time, PPO, TRPO and their Cauchy variants learn to reach the goal in the calibrated "
