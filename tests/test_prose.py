@@ -175,7 +175,23 @@ def at_10x_the_gaussian_and_cauchy_ppo_trpo_learn_and_htron_reinforce_never():
         rate["htron"] == rate["reinforce"] == 0
 
 
+def no_ablation_variant_lifts_either_method():
+    rows = [r for r in _rows("results/ablation/summary.csv") if r["variant"] != "paper"]
+    return rows and all(float(r["final_return_minus_paper_holm_p"]) >= 0.05 and
+                        float(r["goal_fraction_minus_paper_holm_p"]) >= 0.05 for r in rows) and \
+        all(float(r["goal_fraction_mean"]) == 0 for r in rows if r["read"] in ("1x", "10x"))
+
+
+def six_seeds_resolve_only_large_differences_at_1x():
+    rows = [r for r in _rows("results/ablation/summary.csv") if r["variant"] != "paper" and r["read"] == "1x"]
+    plateau = min(float(r["final_return_mean"]) for r in _rows("results/ablation/summary.csv"))
+    return rows and all(float(r["final_return_resolvable"]) > 0.2 * plateau for r in rows)
+
+
 CLAIMS = [
+    ("docs/verdict.md", "no variant differs from the paper's after Holm's adjustment, and at 1x and 10x none reaches "
+                        "the goal in its last 20 episodes.", no_ablation_variant_lifts_either_method),
+    ("docs/verdict.md", "At 1x six seeds resolve only large return differences", six_seeds_resolve_only_large_differences_at_1x),
     ("README.md", "No learner reaches the goal often at the paper's budget;",
      no_learner_reaches_the_goal_often_at_the_papers_budget),
     ("docs/verdict.md", "At the paper's budget no learner reaches the goal often",
