@@ -188,7 +188,28 @@ def six_seeds_resolve_only_large_differences_at_1x():
     return rows and all(float(r["final_return_resolvable"]) > 0.2 * plateau for r in rows)
 
 
+def _heads():
+    rows = _rows("results/mechanism/exploration.csv")
+    return [({r["head"]: r for r in rows if (r["scenario"], r["sigma"]) == key})
+            for key in dict.fromkeys((r["scenario"], r["sigma"]) for r in rows)]
+
+
+def both_heads_rarely_reach_halfway_and_overlap():
+    cells = _heads()
+    return cells and all(float(c["cauchy"]["reached_halfway_lo"]) <= float(c["gaussian"]["reached_halfway_hi"]) and
+                         float(c["gaussian"]["reached_halfway_lo"]) <= float(c["cauchy"]["reached_halfway_hi"]) and
+                         max(float(c[h]["reached_halfway"]) for h in c) < 0.2 for c in cells)
+
+
+def many_more_cauchy_actions_at_the_bound():
+    return all(float(c["cauchy"]["at_bound_linear"]) > max(0.1, 2 * float(c["gaussian"]["at_bound_linear"]))
+               for c in _heads())
+
+
 CLAIMS = [
+    ("docs/verdict.md", "Both heads rarely reach the halfway bump, and their 95 % intervals overlap in every cell.",
+     both_heads_rarely_reach_halfway_and_overlap),
+    ("docs/verdict.md", "Many more of the Cauchy head's actions sit at the `[-1, 1]` bound.", many_more_cauchy_actions_at_the_bound),
     ("docs/verdict.md", "no variant differs from the paper's after Holm's adjustment, and at 1x and 10x none reaches "
                         "the goal in its last 20 episodes.", no_ablation_variant_lifts_either_method),
     ("docs/verdict.md", "At 1x six seeds resolve only large return differences", six_seeds_resolve_only_large_differences_at_1x),
