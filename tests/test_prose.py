@@ -206,7 +206,50 @@ def many_more_cauchy_actions_at_the_bound():
                for c in _heads())
 
 
+def _control(path, sigma="0.25"):
+    return {(r["method"], float(r["delta"])): r for r in _rows(path) if r["sigma"] == sigma}
+
+
+NEAR_PEAK, VALLEY = "results/control/start_2_2/cells.csv", "results/control/cells.csv"
+
+
+def near_the_peak_only_htron_reaches_the_jackpot_more_with_delta():
+    cells = _control(NEAR_PEAK)
+    deltas = sorted(d for m, d in cells if m == "htron")
+    ever = [float(cells[("htron", d)]["ever_global"]) for d in deltas]
+    return all(float(cells[("reinforce", d)]["ever_global"]) == 0 for d in deltas) and ever[-1] > 0 and \
+        ever == sorted(ever)
+
+
+def at_delta_1_the_advantage_vanishes():
+    peak, valley = _control(NEAR_PEAK), _control(VALLEY)
+    return peak[("htron", 1.0)]["ever_global"] == peak[("reinforce", 1.0)]["ever_global"] and \
+        valley[("htron", 1.0)]["last_global_rate"] == valley[("reinforce", 1.0)]["last_global_rate"]
+
+
+def htron_finds_the_jackpot_more_often_than_it_learns_to_go_there():
+    return all(float(r["ever_global"]) > float(r["last_global_rate"])
+               for path in (NEAR_PEAK, VALLEY) for (m, _), r in _control(path).items()
+               if m == "htron" and float(r["ever_global"]) > 0)
+
+
+def the_escape_is_the_cauchy_tail():
+    rows = {r["variant"]: r for r in _rows("results/control/diagnosis/diagnosis.csv")}
+    htron, cauchy_reinforce = rows["htron (protocol)"], rows["ABLATION reinforce, Cauchy head"]
+    return int(rows["ABLATION htron, Gaussian head"]["global_episodes"]) == 0 and \
+        cauchy_reinforce["seeds_ever_global"] == htron["seeds_ever_global"] and \
+        abs(int(cauchy_reinforce["global_episodes"]) - int(htron["global_episodes"])) <= 0.1 * int(htron["global_episodes"])
+
+
 CLAIMS = [
+    ("docs/verdict.md", "Next to the lower peak, Gaussian Reinforce never reaches the jackpot. HTRON does, more often the "
+                        "larger delta.", near_the_peak_only_htron_reaches_the_jackpot_more_with_delta),
+    ("docs/verdict.md", "At delta 1 the projection clips every Cauchy jump and the advantage vanishes.",
+     at_delta_1_the_advantage_vanishes),
+    ("docs/verdict.md", "HTRON at sigma 0.25 finds the jackpot more often than it learns to go there.",
+     htron_finds_the_jackpot_more_often_than_it_learns_to_go_there),
+    ("docs/verdict.md", "a Gaussian-head HTRON never escapes, a Cauchy-head Reinforce escapes as often.",
+     the_escape_is_the_cauchy_tail),
     ("docs/verdict.md", "Both heads rarely reach the halfway bump, and their 95 % intervals overlap in every cell.",
      both_heads_rarely_reach_halfway_and_overlap),
     ("docs/verdict.md", "Many more of the Cauchy head's actions sit at the `[-1, 1]` bound.", many_more_cauchy_actions_at_the_bound),
