@@ -241,7 +241,16 @@ def the_escape_is_the_cauchy_tail():
         abs(int(cauchy_reinforce["global_episodes"]) - int(htron["global_episodes"])) <= 0.1 * int(htron["global_episodes"])
 
 
+def every_tuned_rate_is_interior():
+    import json
+
+    with open(os.path.join(ROOT, "results/study/tuning.json")) as f:
+        methods = json.load(f)["methods"]
+    return all(not m["at_bound"] and min(m["grid"]) < m["learning_rate"] < max(m["grid"]) for m in methods.values())
+
+
 CLAIMS = [
+    ("docs/verdict.md", "Every method uses its tuned learning rate, interior to its tuning grid", every_tuned_rate_is_interior),
     ("docs/verdict.md", "Next to the lower peak, Gaussian Reinforce never reaches the jackpot. HTRON does, more often the "
                         "larger delta.", near_the_peak_only_htron_reaches_the_jackpot_more_with_delta),
     ("docs/verdict.md", "At delta 1 the projection clips every Cauchy jump and the advantage vanishes.",

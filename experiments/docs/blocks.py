@@ -153,8 +153,11 @@ BLOCKS = {
                                "{eval_goal_fraction_by_learning_rate.0.0003:.0P} / {eval_goal_fraction_by_learning_rate.0.001:.0P} / "
                                "{eval_goal_fraction_by_learning_rate.0.003:.0P}"), ("R3 passes", "{pass}"))),
     "study-tuning": Table("results/study/tuning.json", rows="methods", columns=(
-        ("method", "{key!l}"), ("kept learning rate", "{learning_rate}")),
-        note="Each method trained at {1/3, 1, 3} x its default learning rate on study seeds 100-105; the rule keeps the highest last-20 goal rate (ties: return)."),
+        ("method", "{key!l}"), ("kept learning rate", "{learning_rate}"), ("rates tried", "{grid}"),
+        ("added beyond an edge", "{added}"), ("kept rate at an edge", "{at_bound}")),
+        note="Each method trained at {1/3, 1, 3} x its default learning rate on study seeds 100-105; a pick at the "
+             "grid's edge added the next rate beyond it by the grid's factor and the rule ran again, until the pick "
+             "was interior (amendment 14 (a)). The rule keeps the highest last-20 goal rate (ties: return)."),
     "study-tuning-added": Table("results/study/tuning_added.json", rows="methods", columns=(
         ("method", "{key!l}"), ("kept learning rate", "{learning_rate}"),
         ("last-20 goal rate at 1e-4 / 3e-4 / 9e-4", "{by_learning_rate.0.0001.0:.1P} / {by_learning_rate.0.0003.0:.1P} / "
