@@ -38,6 +38,7 @@ from experiments.common.provenance import add_allow_dirty_argument, atomic_write
 
 OUT = "results/bench/fig2_speed.json"
 FIGURE = "results/calibrated/fig2"
+QUICK_FIGURE = os.path.join("results/quick", os.path.relpath(FIGURE, "results"))  # QUICK=1 writes here
 GOAL = 0.8  # HEAD's wall at most 0.8x the baseline's
 with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "fig2_speed_baseline.json")) as _f:
     BASELINE = json.load(_f)["baseline"]
@@ -65,7 +66,7 @@ def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: boo
         env["HTRON_ENGINE"] = engine
     if quick:
         env["QUICK"] = "1"
-    figure = os.path.join("results/quick", os.path.relpath(FIGURE, "results")) if quick else FIGURE
+    figure = QUICK_FIGURE if quick else FIGURE
     commit = revisions.head(path)
     print(f"{name}: {commit[:10]}, engine {engine or 'as at that commit'} ...", flush=True)
     venv_s = timed(["make", "venv"], path, env, timeout_s, f"arm {name}: make venv")
@@ -79,18 +80,25 @@ def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: boo
               "train_wall_time_s": m.get("train_wall_time_s"), "engine": m.get("engine"),
               "xla_flags": m.get("xla_flags"), "training_code": m.get("training_code")}
     if engine:  # today's code: does it give the committed numbers?
-        from experiments.common.reproduced import report
-
-        with redirect_stdout(io.StringIO()):
-            lines = report(os.path.join(path, figure), repo=path)
-        record["reproduction"] = {os.path.relpath(k, path) if os.path.isabs(k) else k: v for k, v in lines.items()}
+        record["reproduction"] = reproduction(path, figure)
     if engine == DEFAULT_ENGINE and not quick:  # the README's smoke run, after the full one (nothing shared)
         record["quick_reproduce_fig2_s"] = timed(["make", "reproduce-fig2"], path, {**env, "QUICK": "1"}, timeout_s,
                                                  f"arm {name}: QUICK=1 make reproduce-fig2")
         record["quick_from_scratch_s"] = round(venv_s + record["quick_reproduce_fig2_s"], 1)
+        record["quick_reproduction"] = reproduction(path, QUICK_FIGURE)
     print(f"{name}: venv {venv_s:.0f} s, figure {figure_s:.0f} s (load {load_before[0]:.1f} -> "
           f"{record['loadavg_after'][0]:.1f})", flush=True)
     return record
+
+
+def reproduction(path: str, figure: str) -> dict:
+    """What the reproduction report says of each output of `figure` in the checkout at `path`
+    against that checkout's committed files ("byte-identical ...", "the same numbers ...", or what differs)."""
+    from experiments.common.reproduced import report
+
+    with redirect_stdout(io.StringIO()):
+        lines = report(os.path.join(path, figure), repo=path)
+    return {os.path.relpath(k, path) if os.path.isabs(k) else k: v for k, v in lines.items()}
 
 
 def summary(arms: dict) -> dict:
