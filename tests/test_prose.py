@@ -249,7 +249,43 @@ def every_tuned_rate_is_interior():
     return all(not m["at_bound"] and min(m["grid"]) < m["learning_rate"] < max(m["grid"]) for m in methods.values())
 
 
+def _sigma(comparison):
+    return {float(r["sigma"]): r for r in _rows("results/sigma/differences.csv")
+            if r["comparison"] == comparison and r["metric"] == "return"}
+
+
+def the_sigma_hypothesis_fails_and_htron_never_differs_from_reinforce():
+    import json
+
+    with open(os.path.join(ROOT, "results/sigma/decision.json")) as f:
+        supported = json.load(f)["supported"]
+    return not supported and all(float(r["holm_p"]) >= 0.05 and float(r["low"]) <= 0 <= float(r["high"])
+                                 for r in _sigma("htron - reinforce").values())
+
+
+def a_smaller_sigma_does_not_lift_htron():
+    rows = _sigma("htron - reinforce")
+    return float(rows[min(rows)]["htron_mean"]) <= float(rows[max(rows)]["htron_mean"])
+
+
+def ppo_gains_from_sigma_and_is_not_different_from_htron_at_the_smallest_two():
+    rows = _sigma("htron - ppo")
+    sigmas = sorted(rows)
+    ppo = [float(rows[s]["other_mean"]) for s in sigmas]
+    return ppo == sorted(ppo) and all(float(rows[s]["holm_p"]) >= 0.05 for s in sigmas[:2]) and \
+        float(rows[sigmas[-1]]["holm_p"]) < 0.05
+
+
 CLAIMS = [
+    ("docs/verdict.md", "on its lineage's own benchmark it escapes a trap that Gaussian Reinforce does not",
+     near_the_peak_only_htron_reaches_the_jackpot_more_with_delta),
+    ("docs/verdict.md", "in our scenes the bounded action turns the Cauchy tail into saturated commands.",
+     many_more_cauchy_actions_at_the_bound),
+    ("docs/verdict.md", "At no sigma does HTRON's return differ from Reinforce's after Holm's adjustment, and every "
+                        "interval includes zero.", the_sigma_hypothesis_fails_and_htron_never_differs_from_reinforce),
+    ("docs/verdict.md", "its mean last-20 return is no higher at sigma 0.02 than at 0.25.", a_smaller_sigma_does_not_lift_htron),
+    ("docs/verdict.md", "PPO gains from a larger sigma; at sigma 0.02 and 0.05 its difference from HTRON is no longer "
+                        "significant.", ppo_gains_from_sigma_and_is_not_different_from_htron_at_the_smallest_two),
     ("docs/verdict.md", "Every method uses its tuned learning rate, interior to its tuning grid", every_tuned_rate_is_interior),
     ("docs/verdict.md", "Next to the lower peak, Gaussian Reinforce never reaches the jackpot. HTRON does, more often the "
                         "larger delta.", near_the_peak_only_htron_reaches_the_jackpot_more_with_delta),
