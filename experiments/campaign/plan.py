@@ -123,6 +123,10 @@ PIECES = (
     # 7. engines, physics, Brax PPO, and every bench the docs quote
     _bench("experiments.bench.engines", "results/engines/engines.json", 345),
     _bench("experiments.bench.physics", "results/physics/physics.json", 690),
+    # make reproduce-fig2 from fresh clones, the baseline beside today's engines (the README's times; first of the
+    # benches: the longest, and independent of them): 2,664 s measured on 2026-12-25, quiet
+    dataclasses.replace(_bench("experiments.bench.fig2_speed", "results/bench/fig2_speed.json", 2780),
+                        measured_today=True),
     Piece("brax ppo (literal)", 7, ("experiments.brax_ppo.train", "--env", "htron_goal", "--steps", "300000"),
           ("results/brax_ppo/htron_goal/manifest.json",), estimate_s=110),
     Piece("brax ppo (calibrated)", 7, ("experiments.brax_ppo.train", "--env", "htron_goal", "--preset", "calibrated",
@@ -143,10 +147,6 @@ PIECES = (
                                           "--updates", "120", "--jobs", "1", "--env", "n_beams=360",
                                           "lidar_terrain_stride=8", "--out", f"{SCAN}/360_beams_terrain_stride_8"),
           (f"{SCAN}/360_beams_terrain_stride_8/manifest.json",), estimate_s=175),
-    # make reproduce-fig2 from fresh clones, the baseline beside today's engines (the README's times): 2,664 s
-    # measured on 2026-12-25, quiet
-    dataclasses.replace(_bench("experiments.bench.fig2_speed", "results/bench/fig2_speed.json", 2780),
-                        measured_today=True),
     _bench("experiments.bench.reproduce", "results/bench/reproduce.json", 5),  # the wall times of the re-made targets
     # 8. SAC beside the six in Fig. 2 and Table 1, both presets
     dataclasses.replace(_paper("fig2", "calibrated", ("results/calibrated/fig2_with_sac/manifest.json",), 8, 4000,
