@@ -119,6 +119,22 @@ def test_pieces_stay_under_about_45_minutes_and_measured_estimates_are_not_scale
     assert len(six) == 4 and all(p.measured_today for p in six)
 
 
+def test_a_pending_piece_takes_its_own_steps_ratio_once_a_piece_of_that_step_is_done(monkeypatch, tmp_path):
+    """Training pieces took 0.5x their estimates, the one done bench 3x its: the benches still pending
+    are estimated at 3x, a step with none done at the overall ratio."""
+    scaled = [(i, p) for i, p in enumerate(PIECES, 1) if not p.measured_today]
+    done = {i for i, p in scaled if p.step in (1, 2)} | {next(i for i, p in scaled if p.step == 7)}
+    monkeypatch.setattr(campaign, "is_done", lambda piece, root, code: PIECES.index(piece) + 1 in done)
+    monkeypatch.setattr(campaign, "measured_estimate",
+                        lambda piece, root, own: piece.estimate_s * (3.0 if piece.step == 7 else 0.5))
+    rows, scale, n = campaign.estimates(str(tmp_path), code="x")
+    assert n == len(done) >= 5
+    bench = next(s / p.estimate_s for i, p, d, s in rows if not d and p.step == 7 and not p.measured_today)
+    assert bench == pytest.approx(3.0)
+    other = next(s / p.estimate_s for i, p, d, s in rows if not d and p.step == 5)
+    assert other == pytest.approx(scale) and 0.5 < scale < 3.0
+
+
 def test_a_fresh_checkpoints_piece_trains_in_a_folder_of_its_own(monkeypatch, tmp_path):
     from experiments.paper import settings
 

@@ -68,14 +68,23 @@ def is_done(piece, root=ROOT, code=None) -> bool:
 def estimates(root=ROOT, code=None) -> tuple:
     """([(index, piece, done, seconds)], scale, pieces it came from): a done piece's own wall
     time, a pending one's estimate scaled by how long the done ones took against theirs (a
-    measured correction, once at least 5 are done), unless it was measured at today's code."""
+    measured correction, once at least 5 are done), unless it was measured at today's code.
+    Once a piece of its own step is done, a pending piece takes that step's ratio instead: the
+    benches and the training pieces were estimated on different runs, and are off by different factors."""
     code = code or index.tree_fingerprint(root)
     rows = [(i, piece, is_done(piece, root, code)) for i, piece in enumerate(PIECES, 1)]
     took = {i: measured_estimate(p, root, True) for i, p, done in rows if done}  # each manifest read once
-    old = [(took[i], p.estimate_s) for i, p, done in rows if done and not p.measured_today]
-    scale = sum(t for t, _ in old) / sum(e for _, e in old) if len(old) >= 5 else 1.0
-    return [(i, p, done, took[i] if done else p.estimate_s if p.measured_today else scale * p.estimate_s)
-            for i, p, done in rows], scale, len(old)
+    old = [(p.step, took[i], p.estimate_s) for i, p, done in rows if done and not p.measured_today]
+    scale = sum(t for _, t, _ in old) / sum(e for _, _, e in old) if len(old) >= 5 else 1.0
+    per_step = {}
+    for step, t, e in old:
+        per_step.setdefault(step, []).append((t, e))
+    step_scale = {step: sum(t for t, _ in pairs) / sum(e for _, e in pairs) for step, pairs in per_step.items()}
+
+    def seconds(p):
+        return p.estimate_s if p.measured_today else step_scale.get(p.step, scale) * p.estimate_s
+
+    return [(i, p, done, took[i] if done else seconds(p)) for i, p, done in rows], scale, len(old)
 
 
 def status_lines(root=ROOT) -> list:
@@ -87,8 +96,8 @@ def status_lines(root=ROOT) -> list:
              f"{'took' if done else '~'}{s / 60:5.0f} min  python -m {' '.join(p.argv)}" for i, p, done, s in rows]
     left = sum(s for _, _, done, s in rows if not done)
     first = next((p.name for _, p, done, _ in rows if not done), None)
-    how = (f"the plan's older estimates x {scale:.2f}, what {n_scaled} done pieces took against theirs"
-           if n_scaled >= 5 else "the estimates of experiments/campaign/plan.py")
+    how = (f"the plan's older estimates x what the done pieces of their step took against theirs, or x {scale:.2f}, "
+           f"the ratio of all {n_scaled}" if n_scaled >= 5 else "the estimates of experiments/campaign/plan.py")
     lines.append(f"{n_done} of {len(PIECES)} pieces done at training code {code}; "
                  f"{len(PIECES) - n_done} pending, about {left / 3600:.1f} h on 2 cores ({how})"
                  f"{f'; next: {first}' if first else ''}")
