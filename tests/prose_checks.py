@@ -286,3 +286,40 @@ def no_engine_reading_is_different_and_most_others_undetermined():
     return "different" not in readings and 2 * others.count("undetermined") > len(others)
 
 
+
+
+def _fig2_speed():
+    with open(os.path.join(ROOT, "results/bench/fig2_speed.json")) as f:
+        return json.load(f)
+
+
+def threads_about_the_baselines_wall_and_the_goal_not_met():
+    s = _fig2_speed()["summary"]
+    return not s["threads_meets_goal"] and abs(s["threads_over_baseline"] - 1) < 0.1
+
+
+def a_perfect_packing_is_above_the_goal():
+    b = _fig2_speed()
+    return sum(b["arms"]["threads"]["train_wall_time_s"].values()) / 2 > \
+        b["summary"]["goal_ratio_max"] * b["arms"]["baseline"]["make_reproduce_fig2_s"]
+
+
+def worker_processes_are_slower_than_threads():
+    s = _fig2_speed()["summary"]
+    return s["processes_over_threads"] > 1 and s["pinned-processes_over_threads"] > 1
+
+
+def every_arm_reproduces_and_so_does_the_quick_run():
+    arms = _fig2_speed()["arms"]
+    said = [v for a in arms.values() for v in a.get("reproduction", {}).values()]
+    said += list(arms["threads"]["quick_reproduction"].values())
+    ok = ("byte-identical", "the same numbers", "manifest rewritten")
+    return said and all(v.startswith(ok) for v in said) and arms["threads"]["quick_reproduction"]
+
+
+def fig2_programs_add_up_to_nearly_twice_the_wall():
+    rows = _rows("results/calibrated/fig2/summary.csv")
+    programs = {(r["scenario"], r["joint_program_train_s"]) for r in rows}
+    with open(os.path.join(ROOT, "results/calibrated/fig2/manifest.json")) as f:
+        wall = json.load(f)["wall_time_s"]
+    return len(programs) == 4 and 1.6 < sum(float(s) for _, s in programs) / wall <= 2.0

@@ -20,6 +20,16 @@ def _page(rel):
 
 
 CLAIMS = [
+    ("docs/speed.md", "From scratch on 2 cores the four add up to nearly twice the wall time above",
+     checks.fig2_programs_add_up_to_nearly_twice_the_wall),
+    ("docs/speed.md", "With its programs in threads, today's code takes about the baseline's wall",
+     checks.threads_about_the_baselines_wall_and_the_goal_not_met),
+    ("docs/speed.md", "Even a perfect packing of today's programs onto 2 cores, half the sum of the three scene columns, "
+                      "would take more than 0.8x of the baseline's wall.", checks.a_perfect_packing_is_above_the_goal),
+    ("docs/speed.md", "both kinds of worker process are slower than threads.", checks.worker_processes_are_slower_than_threads),
+    ("docs/speed.md", "Every arm of today's code gives the committed numbers", checks.every_arm_reproduces_and_so_does_the_quick_run),
+    ("README.md", "Its outputs are committed too, so its first run says of each whether it reproduced.",
+     checks.every_arm_reproduces_and_so_does_the_quick_run),
     ("docs/physics.md", "Goal reaching's planner rows are equivalent within 5 points; so is HTRON's goal rate.",
      checks.goal_planner_rows_and_htrons_goal_rate_equivalent_across_engines),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",

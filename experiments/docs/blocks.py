@@ -231,8 +231,10 @@ BLOCKS = {
     "quick-times": Table(FIG2_SPEED, columns=(
         ("command", "`{key}`"), ("set-up (`make venv`) s", "{arms.threads.make_venv_s:.0f}"),
         ("the figure s", "{arms.threads.make_reproduce_fig2_s:.0f}"),
-        ("from a fresh clone in all s", "{arms.threads.from_scratch_s:.0f}"), ("date", "{date_utc:.10}")),
-        note="One run on the 2-core CPU with nothing else running, from a fresh clone (no venv, no checkpoints)."),
+        ("from a fresh clone in all s", "{arms.threads.from_scratch_s:.0f}"),
+        ("`QUICK=1` from a fresh clone s", "{arms.threads.quick_from_scratch_s:.0f}"), ("date", "{date_utc:.10}")),
+        note="One run on the 2-core CPU with nothing else running, from a fresh clone (no venv, no checkpoints); "
+             "the `QUICK=1` run is timed after it in the same clone, and its set-up time is the same `make venv`."),
     "fig2-speed": Table("results/bench/fig2_speed.json", rows="arms", columns=(
         ("arm", "{key}"), ("`make venv` s", "{make_venv_s:.0f}"),
         ("`make reproduce-fig2` s", "{make_reproduce_fig2_s:.0f}"), ("goal s", "{train_wall_time_s.goal:.0f}"),
