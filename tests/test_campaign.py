@@ -144,3 +144,16 @@ def test_a_fresh_checkpoints_piece_trains_in_a_folder_of_its_own(monkeypatch, tm
     monkeypatch.setenv(settings.CHECKPOINTS_ENV, str(tmp_path))
     assert settings.checkpoint_dir() == str(tmp_path)
     assert [p.name for p in PIECES if p.fresh_checkpoints] == ["fig2 calibrated + SAC"]
+
+
+def test_each_brax_ppo_piece_writes_the_folder_its_manifest_is_looked_for_in():
+    """A piece whose command writes elsewhere never lands: its declared manifest stays stale."""
+    from experiments.brax_ppo.train import default_out, parse_args
+
+    pieces = [p for p in PIECES if p.argv[0] == "experiments.brax_ppo.train"]
+    assert len(pieces) == 2
+    for piece in pieces:
+        args = parse_args(list(piece.argv[1:]))
+        out = args.out or default_out(args.env, args.preset)
+        assert [os.path.dirname(m) for m in piece.manifests] == [out], piece.name
+    assert default_out("htron_goal", "literal") != default_out("htron_goal", "calibrated")

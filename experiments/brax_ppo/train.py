@@ -14,7 +14,8 @@ deterministic action, fresh resets, the same rollout as Table 1).
     python -m experiments.brax_ppo.train --env htron_terrain --steps 1000000 --learning-rate 1e-3
     python -m experiments.brax_ppo.train --set start_yaw=0 goal_xy=0,0  # any NavConfig field
 
-Writes `results/brax_ppo/<env>/`: progress.csv (one row per Brax evaluation), final_eval.csv
+Writes `results/brax_ppo/<env>/` (`<env>_<preset>/` for a preset other than the literal one, so that
+one never overwrites the other): progress.csv (one row per Brax evaluation), final_eval.csv
 (one row per evaluation episode), curves.png and manifest.json.
 """
 
@@ -75,8 +76,8 @@ def parse_args(argv=None):
     p.add_argument("--evals", type=int, default=10, help="Brax evaluations during training (default %(default)s)")
     p.add_argument("--eval-episodes", type=int, default=32, help="episodes per evaluation (default %(default)s)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="output folder (default results/brax_ppo/<env>; "
-                                              "results/mjx/brax_ppo/<env> with --backend mjx)")
+    p.add_argument("--out", default=None, help="output folder (default: default_out(env, preset); "
+                                              "under results/mjx/ with --backend mjx)")
     args = add_allow_dirty_argument(p).parse_args(argv)
     for name in ("steps", "num_envs", "evals", "eval_episodes"):
         if getattr(args, name) < 1:
@@ -142,11 +143,16 @@ def plot(progress, path, title):
     plt.close(fig)
 
 
+def default_out(env: str, preset: str) -> str:
+    """results/brax_ppo/<env>, or <env>_<preset> for any preset but the literal one."""
+    return os.path.join("results", "brax_ppo", env if preset == "literal" else f"{env}_{preset}")
+
+
 def main(argv=None):
     from brax.training.agents.ppo import train as brax_ppo
 
     args = parse_args(argv)
-    out = args.out or backend_folder(os.path.join("results", "brax_ppo", args.env), args.backend)
+    out = args.out or backend_folder(default_out(args.env, args.preset), args.backend)
     refuse_dirty_tree(args.allow_dirty, out)
     env = envs.make(args.env, preset=args.preset, backend=args.backend, **args.overrides)
     episode_length = env.config.episode_length
