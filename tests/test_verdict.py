@@ -174,9 +174,46 @@ def test_cli_help_and_bad_jobs():
     assert parse_args(["--quick"]).quick and parse_args(["--readout-only"]).readout_only
 
 
+def test_the_committed_differences_and_words_are_the_read_out_of_the_committed_per_seed_file():
+    """The fast half of the check below: differences.csv and words.csv, without the RL report's
+    10,000-resample bootstraps (about 4 min on 2 cores)."""
+    import csv
+    import io
+
+    from experiments.common import results_index as ri
+    from experiments.verdict.__main__ import load_scales
+
+    folder = os.path.join("results", "verdict")
+    with open(os.path.join(folder, "manifest.json")) as f:
+        if ri.status(json.load(f), ri.today()) != "fresh":
+            assert "results/verdict/manifest.json" in ri.pending()
+            return
+    rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
+    scales = {c: s["scale"] for c, s in load_scales(os.path.join(folder, "scales.csv")).items()}
+    diffs = readout.differences(rows, readout.load_ranking(), scales)
+    with open(os.path.join(folder, "differences.md")) as f:
+        assert readout.markdown(diffs) == f.read()
+    with open(os.path.join(folder, "words.csv"), newline="") as f:
+        committed = list(csv.DictReader(f))
+    again = list(csv.DictReader(io.StringIO(_csv_text(readout.word_counts(diffs)))))
+    assert again == committed
+
+
+def _csv_text(rows):
+    import csv
+    import io
+
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
+
+
+@pytest.mark.slow
 def test_readout_only_rewrites_the_committed_tables_from_the_committed_per_seed_file(tmp_path):
     """A fresh committed verdict's tables are what the read-out gives from its per_seed.csv and
-    scales.csv; a stale one must be pending its re-make (results/pending.txt)."""
+    scales.csv; a stale one must be pending its re-make (results/pending.txt). Slow: the RL report."""
     import shutil
 
     from experiments.common import results_index as ri

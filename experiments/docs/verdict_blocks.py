@@ -3,6 +3,7 @@ and their words, the RL report, the which-method tables, the control, the sigma 
 mechanism and the ablation. experiments/docs/blocks.py adds them to BLOCKS."""
 
 from experiments.docs.render import Table
+from htron_jax import registry
 
 DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
 DIFF_PP = "{diff:+.1P} [{low:+.1P}, {high:+.1P}] ({resolvable:.1P})"
@@ -39,8 +40,7 @@ VERDICT_WORDS = Table(
 RL_NOTE = ("Each run's last-20 return normalised in its cell (0: a random policy, 1: the better planner; "
            "`results/verdict/scales.csv`), over the five 120-episode cells; 95 % stratified-bootstrap intervals, "
            "10,000 resamples (rliable; amendment 14 (f)). A method whose 20-seed cells are pending shows –.")
-RL_METHODS = (("htron", "HTRON"), ("reinforce", "Reinforce"), ("ppo", "PPO"), ("trpo", "TRPO"),
-              ("ppo_cauchy", "PPO (Cauchy)"), ("trpo_cauchy", "TRPO (Cauchy)"), ("sac", "SAC"))
+RL_METHODS = tuple((m.name, m.short_label) for m in registry.methods())  # the added ones too: pending shows –
 VERDICT_IQM = Table("results/verdict/rl_report.csv", where=(("statistic", ("IQM",)),), columns=(("cell", "{cell}"),),
                     pivot=("method", RL_METHODS, "{value:.2f} [{low:.2f}, {high:.2f}]"),
                     note="Interquartile mean of normalised return per cell and over all cells (`all 5`). " + RL_NOTE)
