@@ -174,13 +174,11 @@ def test_cli_help_and_bad_jobs():
     assert parse_args(["--quick"]).quick and parse_args(["--readout-only"]).readout_only
 
 
-def test_the_committed_differences_and_words_are_the_read_out_of_the_committed_per_seed_file():
-    """The fast half of the check below: differences.csv and words.csv, without the RL report's
-    10,000-resample bootstraps (about 4 min on 2 cores)."""
-    import csv
-    import io
-
+def test_the_committed_differences_and_words_are_the_read_out_of_the_committed_per_seed_file(tmp_path):
+    """The fast half of the check below: differences.md and words.csv, byte for byte, without the
+    RL report's 10,000-resample bootstraps (about 4 min on 2 cores)."""
     from experiments.common import results_index as ri
+    from experiments.common.provenance import atomic_write_csv
     from experiments.verdict.__main__ import load_scales
 
     folder = os.path.join("results", "verdict")
@@ -193,21 +191,9 @@ def test_the_committed_differences_and_words_are_the_read_out_of_the_committed_p
     diffs = readout.differences(rows, readout.load_ranking(), scales)
     with open(os.path.join(folder, "differences.md")) as f:
         assert readout.markdown(diffs) == f.read()
-    with open(os.path.join(folder, "words.csv"), newline="") as f:
-        committed = list(csv.DictReader(f))
-    again = list(csv.DictReader(io.StringIO(_csv_text(readout.word_counts(diffs)))))
-    assert again == committed
-
-
-def _csv_text(rows):
-    import csv
-    import io
-
-    out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return out.getvalue()
+    atomic_write_csv(str(tmp_path / "words.csv"), readout.word_counts(diffs))
+    with open(os.path.join(folder, "words.csv")) as f:
+        assert (tmp_path / "words.csv").read_text() == f.read()
 
 
 @pytest.mark.slow

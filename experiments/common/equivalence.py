@@ -53,16 +53,23 @@ def floor_value(a, b):
     return float(values[0]) if values.size == 1 and values[0] in (0.0, 1.0) else None
 
 
-def words(different_p: float, equivalent_p: float, margin: float, floor=None, alpha=ALPHA) -> str:
-    """The read-out's words from its Holm-adjusted Welch and TOST p-values."""
+def claim(different_p: float, equivalent_p: float, floor=None, alpha=ALPHA) -> str:
+    """What a read-out claims from its Holm-adjusted Welch and TOST p-values: "no claim" (a floor),
+    "different", "equivalent", "undetermined", or "different, within" (both tests pass)."""
     if floor is not None:
-        return FLOOR.format(v=floor)
+        return "no claim"
     different, equivalent = different_p < alpha, equivalent_p < alpha
-    if different and equivalent:
-        return BOTH.format(m=margin)
     if different:
-        return DIFFERENT
-    return EQUIVALENT.format(m=margin) if equivalent else UNDETERMINED
+        return "different, within" if equivalent else "different"
+    return "equivalent" if equivalent else "undetermined"
+
+
+def words(different_p: float, equivalent_p: float, margin: float, floor=None, alpha=ALPHA) -> str:
+    """The read-out's words: its claim, with the margin or the floor's value."""
+    said = claim(different_p, equivalent_p, floor, alpha)
+    template = {"no claim": FLOOR, "different, within": BOTH, "different": DIFFERENT, "equivalent": EQUIVALENT,
+                "undetermined": UNDETERMINED}[said]
+    return template.format(m=margin, v=floor)
 
 
 def padded_holm(p_values, family_size: int):

@@ -66,9 +66,6 @@ def which_method(path, seeds):
              "(10,000 resamples). Budget 1x: the paper's 120 episodes x 300 steps; 10x: 1,200 episodes.")
 
 
-SIGMA_DIFF = "{diff:+.1f} [{low:+.1f}, {high:+.1f}] ({resolvable:.1f})"
-
-
 def control(path, sigma):
     return Table(path, where=(("sigma", (sigma,)),), columns=(
         ("method", "{method!l}"), ("delta", "{delta:.0f}"),
@@ -85,9 +82,9 @@ VERDICT_BLOCKS = {
     "which-method-fig2-literal": which_method("results/fig2/which_method.csv", 6),
     "which-method-verdict": which_method("results/verdict/which_method.csv", 20),
     "sigma-test": Table("results/sigma/differences.csv", columns=(("sigma", "{sigma}"), ("HTRON minus", "{comparison}")),
-                        pivot=("metric", (("return", "return", SIGMA_DIFF), ("return", "return: Holm p", HOLM),
+                        pivot=("metric", (("return", "return", DIFF), ("return", "return: Holm p", HOLM),
                                           ("goal rate", "goal rate (pp)", DIFF_PP), ("goal rate", "goal rate: Holm p", HOLM)),
-                               SIGMA_DIFF),
+                               DIFF),
                         note="Goal reaching, calibrated preset, 20 seeds, 120 episodes; last-20 return and goal rate. "
                              "Difference of seed means [95 % Welch interval] (resolves: 80 % power at two-sided 5 %); "
                              "Holm p over the test's 16 read-outs."),

@@ -82,18 +82,18 @@ def write_tables(folder, rows, check, last, scales):
         d["prefix_check"] = ("passed" if check["identical"] else "FAILED") if d["cell"] == "budget" else ""
     usable = {c: s for c, s in scales.items() if s["scale"] is not None}
     report = rl.report_rows(rows, usable)
-    md = readout.markdown(diffs) + "\n" + rl.markdown(report)  # every read-out computed before the first file is written
+    diffs_md, report_md = readout.markdown(diffs), rl.markdown(report)  # every read-out computed before the first file is written
     which = readout.which_method_rows(rows, last)
     os.makedirs(folder, exist_ok=True)
     atomic_write_csv(os.path.join(folder, "rl_report.csv"), report or [dict(statistic="none")])
-    atomic_write_text(os.path.join(folder, "rl_report.md"), rl.markdown(report))
+    atomic_write_text(os.path.join(folder, "rl_report.md"), report_md)
     rl.plot_profiles(rows, usable, os.path.join(folder, "profiles.png"))
     atomic_write_csv(os.path.join(folder, "which_method.csv"), which)
     atomic_write_csv(os.path.join(folder, "differences.csv"), diffs)
     atomic_write_csv(os.path.join(folder, "words.csv"), readout.word_counts(diffs))
-    atomic_write_text(os.path.join(folder, "differences.md"), readout.markdown(diffs))
+    atomic_write_text(os.path.join(folder, "differences.md"), diffs_md)
     readout.plot(diffs, os.path.join(folder, "verdict.png"))
-    return md
+    return diffs_md + "\n" + report_md
 
 
 def readout_only(folder):

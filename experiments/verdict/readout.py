@@ -22,7 +22,7 @@ import numpy as np
 
 from experiments.common.provenance import REPO_ROOT, atomic_savefig
 from experiments.common.rows import load_rows
-from experiments.common.equivalence import GOAL_RATE_MARGIN, RETURN_MARGIN_OF_SCALE, read_family
+from experiments.common.equivalence import GOAL_RATE_MARGIN, RETURN_MARGIN_OF_SCALE, claim, read_family
 from experiments.common.stats import ALPHA, welch_diff_ci95
 from experiments.common.which_method import which_method
 from experiments.sweeps.runner import per_episode
@@ -226,10 +226,11 @@ WORD_KINDS = ("first higher", "first lower", "equivalent", "undetermined", "no c
 
 
 def _kind(d) -> str:
-    """Which of WORD_KINDS a read-out's words are (a difference inside the margin is a difference)."""
-    if d["words"].startswith("different"):
+    """Which of WORD_KINDS a read-out's claim is (a difference inside the margin is a difference)."""
+    said = claim(d["holm_p"], d["tost_p_holm"], d["floor"])
+    if said.startswith("different"):
         return "first higher" if d["diff"] > 0 else "first lower"
-    return next(k for k in ("equivalent", "undetermined", "no claim") if d["words"].startswith(k))
+    return said
 
 
 def word_counts(diffs) -> list:
