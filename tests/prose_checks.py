@@ -288,6 +288,34 @@ def no_engine_reading_is_different_and_most_others_undetermined():
 
 
 
+def the_one_agreement_miss_is_a_stop_on_a_terrain_layout_where_both_flip():
+    with open(os.path.join(ROOT, "results/physics/physics.json")) as f:
+        p = json.load(f)
+    targets, motion = p["config"]["targets"], p["results"]["current"]["motion"]
+    misses = [(scene, command, i, pair["flipped"][i]) for scene, m in motion.items()
+              for command, pair in m["agreement_mjx_vs_c"].items() for i in range(len(pair["yaw_gap_pct"]))
+              if pair["yaw_gap_pct"][i] > targets["yaw_gap_pct"] or pair["end_gap_m"][i] > targets["end_gap_m"]]
+    return len(misses) == 1 and misses[0][:2] == ("terrain/calibrated", "stop") and misses[0][3] == [True, True]
+
+
+def mjx_steps_at_a_fifth_of_c_on_the_cpu():
+    with open(os.path.join(ROOT, "results/physics/physics.json")) as f:
+        p = json.load(f)
+    summary = p["results"]["current"]["summary"]
+    return p["device"]["platform"] == "cpu" and summary["cost_batch"] == 36 and round(summary["mjx_over_c"], 2) == 0.18
+
+
+def brax_ppo_literal_earns_only_heading_reward_and_ends_further_away():
+    rows = _rows("results/brax_ppo/htron_goal/final_eval.csv")
+    return all(abs(float(r["return"]) - float(r["reward/heading"])) < 1e-3 and float(r["goal_progress"]) < 0 for r in rows)
+
+
+def brax_ppo_calibrated_stops_at_the_halfway_bump():
+    with open(os.path.join(ROOT, "results/brax_ppo/htron_goal_calibrated/manifest.json")) as f:
+        ends = json.load(f)["final_eval_end_states"]
+    return ends["near_halfway"] == 1.0 and ends["goal"] == 0.0
+
+
 def _fig2_speed():
     with open(os.path.join(ROOT, "results/bench/fig2_speed.json")) as f:
         return json.load(f)

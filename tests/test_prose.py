@@ -32,6 +32,14 @@ CLAIMS = [
      checks.every_arm_reproduces_and_so_does_the_quick_run),
     ("docs/physics.md", "Goal reaching's planner rows are equivalent within 5 points; so is HTRON's goal rate.",
      checks.goal_planner_rows_and_htrons_goal_rate_equivalent_across_engines),
+    ("docs/physics.md", "The one miss is the \"stop\" command (3 s ahead, then stop) on one random terrain layout. Both "
+                        "engines tip over on it", checks.the_one_agreement_miss_is_a_stop_on_a_terrain_layout_where_both_flip),
+    ("docs/reproducing.md", "at the physics bench's batch of 36 envs, MJX makes 0.18x the env steps per second of C",
+     checks.mjx_steps_at_a_fifth_of_c_on_the_cpu),
+    ("docs/results.md", "In the literal preset its whole return is the heading reward, and it ends further from the goal "
+                        "than it started.", checks.brax_ppo_literal_earns_only_heading_reward_and_ends_further_away),
+    ("docs/results.md", "In the calibrated preset it learns to drive and stops at the halfway bump.",
+     checks.brax_ppo_calibrated_stops_at_the_halfway_bump),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",
