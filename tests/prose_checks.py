@@ -351,3 +351,124 @@ def fig2_programs_add_up_to_nearly_twice_the_wall():
     with open(os.path.join(ROOT, "results/calibrated/fig2/manifest.json")) as f:
         wall = json.load(f)["wall_time_s"]
     return len(programs) == 4 and 1.6 < sum(float(s) for _, s in programs) / wall <= 2.0
+
+
+def _bench(name):
+    with open(os.path.join(ROOT, f"results/bench/{name}.json")) as f:
+        return json.load(f)
+
+
+def the_obstacle_step_about_twice_the_goal_step_and_the_scan_about_half_of_it():
+    k = _bench("lidar")["kernels"]
+    step = k["env.step"]["wall_us"]
+    return 1.5 < step / k["htron_goal env.step"]["wall_us"] < 2.5 and 0.35 < k["scan_components"]["wall_us"] / step < 0.65
+
+
+def the_joint_program_wins_for_goals_and_loses_with_obstacles():
+    s = _bench("joint")["scenarios"]
+    return s["goal"]["speedup_joint_vs_separate_2_at_a_time"] > 1 > s["obstacles"]["speedup_joint_vs_separate_2_at_a_time"]
+
+
+def mjx_slower_than_c_at_every_batch():
+    ratios = _bench("env")["ratios"]
+    return all(r[k] < 0.5 for r in ratios.values() for k in ("mjx_over_c_env_goal", "mjx_over_c_env_obstacles",
+                                                                  "mjx_over_c_raw_physics"))
+
+
+def learners_cost_a_fraction_of_stepping_from_batch_6_not_at_batch_1():
+    by_batch = {r["batch"]: r for r in _bench("train")["results"]}
+    ratios = {b: [v["ratio_to_raw"] for v in r.values() if isinstance(v, dict) and "ratio_to_raw" in v]
+              for b, r in by_batch.items()}
+    return max(ratios[1]) < 0.5 and all(min(v) >= 0.4 for b, v in ratios.items() if b >= 6)
+
+
+def both_cluster_goals_met_at_fig2_size_and_dask_beats_threads():
+    s = _bench("cluster")["summary"]
+    return s["speedup_goal_met"] and s["overhead_goal_met"] and s["overhead_vs_in_process"] < 0
+
+
+def the_speed_up_goal_is_missed_at_the_compile_bound_size():
+    return not _bench("cluster")["summary"]["compile_bound"]["speedup_goal_met"]
+
+
+def every_cluster_run_wrote_the_in_process_bytes():
+    b = _bench("cluster")
+    return b["summary"]["all_bytes_identical"] and all(r["episodes_csv_identical_to_in_process"] for r in b["runs"])
+
+
+def _summary(folder):
+    return {(r["scenario"], r["method"]): r for r in _rows(f"{folder}/summary.csv")}
+
+
+FIG2 = {"calibrated": "results/calibrated/fig2", "literal": "results/fig2"}
+FIG3 = {"calibrated": "results/calibrated/fig3", "literal": "results/fig3"}
+
+
+def ppo_leads_goal_and_terrain_but_ppo_cauchy_on_the_literal_terrain_intervals_overlap():
+    for preset, folder in FIG2.items():
+        s = _summary(folder)
+        for scene in ("goal", "terrain"):
+            rows = [r for (sc, _), r in s.items() if sc == scene]
+            lead = max(rows, key=lambda r: float(r["final_return_mean"]))["method"]
+            if lead != ("ppo_cauchy" if (preset, scene) == ("literal", "terrain") else "ppo"):
+                return False
+            ppo, cauchy = s[(scene, "ppo")], s[(scene, "ppo_cauchy")]
+            gap = abs(float(ppo["final_return_mean"]) - float(cauchy["final_return_mean"]))
+            if gap >= float(ppo["final_return_ci95"]) + float(cauchy["final_return_ci95"]):
+                return False
+    return True
+
+
+def sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_goal():
+    for preset in FIG2:
+        at_025, at_05 = _summary(FIG2[preset]), _summary(FIG3[preset])
+        for scene in ("goal", "terrain"):
+            if float(at_05[(scene, "ppo")]["final_return_mean"]) <= float(at_025[(scene, "ppo")]["final_return_mean"]):
+                return False
+        if at_05[("goal", "reinforce")]["sigma"] != "0.5" or any(
+                float(s[(scene, "reinforce")]["final_success_rate"]) > 0 for s in (at_025, at_05)
+                for scene in ("goal", "obstacles", "terrain")):
+            return False
+    return True
+
+
+def _table1(folder):
+    return {(r["scenario"], r["method"]): r for r in _rows(f"{folder}/table1.csv")}
+
+
+def most_ppo_episodes_end_near_halfway_most_htron_and_reinforce_short_of_it():
+    t = _table1("results/calibrated/table1")
+    return float(t[("goal", "ppo")]["end_near_halfway_pct"]) > 50 and all(
+        float(t[("goal", m)]["end_short_of_halfway_pct"]) > 50 for m in ("htron", "reinforce"))
+
+
+def at_10x_every_ppo_and_trpo_variant_reaches_the_goal_htron_and_reinforce_never():
+    s = {r["method"]: float(r["final_success_rate"]) for r in _rows("results/calibrated/budget/summary.csv")}
+    return all(s[m] > 0 for m in ("ppo", "trpo", "ppo_cauchy", "trpo_cauchy")) and s["htron"] == s["reinforce"] == 0
+
+
+def ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_lower():
+    points = [c["return"] for c in _bench("sac")["comparison"]]
+    apart = [p for p in points if not p["interval_covers_0"]]
+    last = points[-1]["diff_ci95"]
+    return len(apart) == 1 and apart[0]["diff"] < 0 and points[-1]["interval_covers_0"] and (last[1] - last[0]) / 2 > 100
+
+
+def ours_steps_slower_than_braxs_sac():
+    speed = _bench("sac")["speed"]
+    return speed["ours"]["env_steps_per_s"] < speed["brax"]["env_steps_per_s"]
+
+
+def with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives():
+    rows = [r for r in _rows("results/study/planners.csv") if r["axis"] == "terrain bumps" and int(r["value"]) >= 80]
+    by = {(r["value"], r["planner"]): r for r in rows}
+    return bool(rows) and all(float(r["success_pct"]) == 0 and float(r["flip_pct"]) == 100
+                              for (_, p), r in by.items() if p == "dwa") and \
+        all(float(r["success_pct"]) == 100 for (_, p), r in by.items() if p == "ego_graph")
+
+
+def the_literal_reading_never_reaches_the_goal_at_10x():
+    with open(os.path.join(ROOT, "results/study/learnability.json")) as f:
+        literal = json.load(f)["literal"]
+    rates = literal["eval_goal_fraction_by_learning_rate"]
+    return not literal["pass"] and len(rates) == 3 and all(v == 0 for v in rates.values())

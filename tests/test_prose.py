@@ -40,6 +40,26 @@ CLAIMS = [
                         "than it started.", checks.brax_ppo_literal_earns_only_heading_reward_and_ends_further_away),
     ("docs/results.md", "In the calibrated preset it learns to drive and stops at the halfway bump.",
      checks.brax_ppo_calibrated_stops_at_the_halfway_bump),
+    ("docs/results.md", "PPO has the highest mean return in goal reaching and on the uneven terrain, in both presets, except "
+                        "on the literal terrain, where PPO (Cauchy) does. The two's 95 % intervals overlap in each of these cells.",
+     checks.ppo_leads_goal_and_terrain_but_ppo_cauchy_on_the_literal_terrain_intervals_overlap),
+    ("docs/results.md", "Here sigma 0.5 raises PPO's mean return in goal reaching and on the uneven terrain, in both presets. "
+                        "Gaussian Reinforce reaches the goal in no last-20 episode at either sigma.",
+     checks.sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_goal),
+    ("docs/results.md", "In the calibrated goal scene most PPO episodes end near the halfway bump, the paper's trap. Most HTRON "
+                        "and Reinforce episodes end short of it", checks.most_ppo_episodes_end_near_halfway_most_htron_and_reinforce_short_of_it),
+    ("docs/results.md", "Given the time, PPO, TRPO and their Cauchy variants learn to reach the goal in the calibrated preset; "
+                        "HTRON and Gaussian Reinforce never reach it in their last 20 episodes.",
+     checks.at_10x_every_ppo_and_trpo_variant_reaches_the_goal_htron_and_reinforce_never),
+    ("docs/algorithms.md", "agrees with Brax's SAC within the intervals at every point but one, where ours is lower; at the "
+                           "last point the interval of the difference includes zero. Four seeds resolve only large "
+                           "differences: at the last point that interval is wider than ±100 in return.",
+     checks.ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_lower),
+    ("docs/algorithms.md", "Ours steps slightly slower per env step than Brax's here", checks.ours_steps_slower_than_braxs_sac),
+    ("docs/study.md", "No terrain passes: with 80 or more bumps DWA tips and never reaches the goal, while Ego-graph always does.",
+     checks.with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives),
+    ("docs/study.md", "The literal reading fails R3: our PPO at 10x the budget reaches the goal in no evaluation episode, at "
+                      "any of the three learning rates.", checks.the_literal_reading_never_reaches_the_goal_at_10x),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",
