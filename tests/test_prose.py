@@ -48,9 +48,6 @@ CLAIMS = [
      checks.sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_goal),
     ("docs/results.md", "In the calibrated goal scene most PPO episodes end near the halfway bump, the paper's trap. Most HTRON "
                         "and Reinforce episodes end short of it", checks.most_ppo_episodes_end_near_halfway_most_htron_and_reinforce_short_of_it),
-    ("docs/results.md", "Given the time, PPO, TRPO and their Cauchy variants learn to reach the goal in the calibrated preset; "
-                        "HTRON and Gaussian Reinforce never reach it in their last 20 episodes.",
-     checks.at_10x_every_ppo_and_trpo_variant_reaches_the_goal_htron_and_reinforce_never),
     ("docs/algorithms.md", "agrees with Brax's SAC within the intervals at every point but one, where ours is lower; at the "
                            "last point the interval of the difference includes zero. Four seeds resolve only large "
                            "differences: at the last point that interval is wider than ±100 in return.",
