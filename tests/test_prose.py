@@ -57,6 +57,12 @@ CLAIMS = [
      checks.with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives),
     ("docs/study.md", "The literal reading fails R3: our PPO at 10x the budget reaches the goal in no evaluation episode, at "
                       "any of the three learning rates.", checks.the_literal_reading_never_reaches_the_goal_at_10x),
+    ("docs/speed.md", "On a 2-core CPU MJX is slower than C at every batch but one: the obstacle env at batch 1, where C's "
+                      "env step is at its slowest against its raw physics. From batch 8 on MJX makes at most 0.75x C's env "
+                      "steps per second", checks.mjx_slower_than_c_but_the_obstacle_env_at_batch_1_and_at_most_075x_from_batch_8),
+    ("docs/speed.md", "At every batch training keeps between half and nearly all of raw stepping's rate: the learners never "
+                      "cost more than the stepping itself.", checks.training_keeps_half_to_all_of_raw_stepping_at_every_batch),
+    ("docs/speed.md", "Which method is cheapest changes from batch to batch", checks.the_cheapest_method_changes_with_the_batch),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -84,16 +84,27 @@ def the_joint_program_wins_for_goals_and_loses_with_obstacles():
     s = _bench("joint")["scenarios"]
     return s["goal"]["speedup_joint_vs_separate_2_at_a_time"] > 1 > s["obstacles"]["speedup_joint_vs_separate_2_at_a_time"]
 
-def mjx_slower_than_c_at_every_batch():
-    ratios = _bench("env")["ratios"]
-    return all(r[k] < 0.5 for r in ratios.values() for k in ("mjx_over_c_env_goal", "mjx_over_c_env_obstacles",
-                                                                  "mjx_over_c_raw_physics"))
+def mjx_slower_than_c_but_the_obstacle_env_at_batch_1_and_at_most_075x_from_batch_8():
+    b = _bench("env")
+    ratios, keys = b["ratios"], ("mjx_over_c_env_goal", "mjx_over_c_env_obstacles", "mjx_over_c_raw_physics")
+    faster = [(batch, k) for batch, r in ratios.items() for k in keys if r[k] >= 1]
+    slowest_c = min(ratios, key=lambda batch: ratios[batch]["c_env_obstacles_over_c_rollout"])
+    return faster == [("1", "mjx_over_c_env_obstacles")] and slowest_c == "1" and \
+        all(r[k] <= 0.75 for batch, r in ratios.items() if int(batch) >= 8 for k in keys)
 
-def learners_cost_a_fraction_of_stepping_from_batch_6_not_at_batch_1():
-    by_batch = {r["batch"]: r for r in _bench("train")["results"]}
-    ratios = {b: [v["ratio_to_raw"] for v in r.values() if isinstance(v, dict) and "ratio_to_raw" in v]
-              for b, r in by_batch.items()}
-    return max(ratios[1]) < 0.5 and all(min(v) >= 0.4 for b, v in ratios.items() if b >= 6)
+
+def _train_ratios():
+    return {r["batch"]: {m: v["ratio_to_raw"] for m, v in r.items() if isinstance(v, dict) and "ratio_to_raw" in v}
+            for r in _bench("train")["results"]}
+
+
+def training_keeps_half_to_all_of_raw_stepping_at_every_batch():
+    return all(0.5 <= v < 1 for r in _train_ratios().values() for v in r.values())
+
+
+def the_cheapest_method_changes_with_the_batch():
+    return len({max(r, key=r.get) for r in _train_ratios().values()}) > 1
+
 
 def both_cluster_goals_met_at_fig2_size_and_dask_beats_threads():
     s = _bench("cluster")["summary"]
