@@ -63,6 +63,12 @@ CLAIMS = [
     ("docs/speed.md", "At every batch training keeps between half and nearly all of raw stepping's rate: the learners never "
                       "cost more than the stepping itself.", checks.training_keeps_half_to_all_of_raw_stepping_at_every_batch),
     ("docs/speed.md", "Which method is cheapest changes from batch to batch", checks.the_cheapest_method_changes_with_the_batch),
+    ("docs/speed.md", "The obstacle scene costs about twice the goal scene per env step.",
+     checks.the_obstacle_step_about_twice_the_goal_step),
+    ("docs/speed.md", "The lidar scan (`scan_components`) is about two fifths of the obstacle step, and most of the scan is "
+                      "its march over the terrain.", checks.the_scan_about_two_fifths_of_the_obstacle_step_mostly_the_terrain_march),
+    ("docs/speed.md", "The joint program wins in the goal scene and loses in the obstacle scene",
+     checks.the_joint_program_wins_for_goals_and_loses_with_obstacles),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -245,6 +245,12 @@ BLOCKS = {
              "obstacle scene as one program."),
     "speed-lidar": Table("results/bench/lidar.json", rows="kernels", columns=(
         ("piece (obstacle scene, batch 36)", "{key}"), ("median wall µs per env step", "{wall_us:.0f}"))),
+    "compile-cost": Table("results/bench/compile.json", rows="scenarios", columns=(
+        ("scenario", "{key}"), ("native steady s", "{native_steady_s:.2f}"),
+        ("portable steady s", "{portable_steady_s:.2f}"), ("portable / native", "{portable_over_native:.2f}x")),
+        note="Each scene's Fig. 2 joint program (six methods, six seeds, calibrated preset, C physics): seconds per "
+             "timed call of a few updates (the JSON's `config.updates`), compiles excluded, median over the calls of children that "
+             "alternate native, portable, portable, native in one run on the 2-core CPU."),
     "speed-joint": Table("results/bench/joint.json", rows="scenarios", columns=(
         ("scenario", "{key}"), ("joint program s", "{joint.steady_s:.1f}"),
         ("6 programs, 2 at a time s", "{separate_2_at_a_time.steady_s:.1f}"),

@@ -75,10 +75,15 @@ def fig2_programs_add_up_to_nearly_twice_the_wall():
         wall = json.load(f)["wall_time_s"]
     return len(programs) == 4 and 1.6 < sum(float(s) for _, s in programs) / wall <= 2.0
 
-def the_obstacle_step_about_twice_the_goal_step_and_the_scan_about_half_of_it():
+def the_obstacle_step_about_twice_the_goal_step():
     k = _bench("lidar")["kernels"]
-    step = k["env.step"]["wall_us"]
-    return 1.5 < step / k["htron_goal env.step"]["wall_us"] < 2.5 and 0.35 < k["scan_components"]["wall_us"] / step < 0.65
+    return 1.6 < k["env.step"]["wall_us"] / k["htron_goal env.step"]["wall_us"] < 2.4
+
+
+def the_scan_about_two_fifths_of_the_obstacle_step_mostly_the_terrain_march():
+    k = _bench("lidar")["kernels"]
+    scan = k["scan_components"]["wall_us"]
+    return 0.3 < scan / k["env.step"]["wall_us"] < 0.5 and k["terrain_march"]["wall_us"] > scan / 2
 
 def the_joint_program_wins_for_goals_and_loses_with_obstacles():
     s = _bench("joint")["scenarios"]
