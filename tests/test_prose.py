@@ -69,6 +69,10 @@ CLAIMS = [
                       "its march over the terrain.", checks.the_scan_about_two_fifths_of_the_obstacle_step_mostly_the_terrain_march),
     ("docs/speed.md", "The joint program wins in the goal scene and loses in the obstacle scene",
      checks.the_joint_program_wins_for_goals_and_loses_with_obstacles),
+    ("docs/cluster.md", "The overhead goal is met at both sizes: two Dask workers take about as long as the in-process engine "
+                        "on the same two CPUs. The speed-up goal is missed at both sizes",
+     checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
+    ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -111,12 +111,11 @@ def the_cheapest_method_changes_with_the_batch():
     return len({max(r, key=r.get) for r in _train_ratios().values()}) > 1
 
 
-def both_cluster_goals_met_at_fig2_size_and_dask_beats_threads():
+def the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes():
     s = _bench("cluster")["summary"]
-    return s["speedup_goal_met"] and s["overhead_goal_met"] and s["overhead_vs_in_process"] < 0
+    return all(x["overhead_goal_met"] and abs(x["overhead_vs_in_process"]) < 0.05 and not x["speedup_goal_met"]
+               for x in (s, s["compile_bound"]))
 
-def the_speed_up_goal_is_missed_at_the_compile_bound_size():
-    return not _bench("cluster")["summary"]["compile_bound"]["speedup_goal_met"]
 
 def every_cluster_run_wrote_the_in_process_bytes():
     b = _bench("cluster")
