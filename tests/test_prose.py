@@ -73,6 +73,17 @@ CLAIMS = [
                         "on the same two CPUs. The speed-up goal is missed at both sizes",
      checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
     ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
+    ("docs/results.md", "SAC has the highest mean return of any learner in calibrated goal reaching and on the uneven terrain, "
+                        "and takes 1.7x to 1.8x PPO's gradient steps. In the obstacle scene its return is below Reinforce's "
+                        "and PPO's.", checks.sac_leads_goal_and_terrain_from_more_gradient_steps_and_trails_with_obstacles),
+    ("docs/results.md", "the six's rows there have the numbers above; only their programs' seconds differ.", checks.the_sixs_rows_with_sac_are_the_six_method_runs),
+    ("README.md", "At 6 seeds SAC is the pick in goal reaching and on the uneven terrain, with the highest return there; in "
+                  "the obstacle scene no learner reaches the goal.",
+     checks.sac_is_the_pick_in_goal_and_terrain_and_no_learner_reaches_the_goal_with_obstacles),
+    ("docs/verdict.md", "At 6 seeds SAC is the pick in goal reaching and on the uneven terrain, with the highest return there",
+     checks.sac_is_the_pick_in_goal_and_terrain_and_no_learner_reaches_the_goal_with_obstacles),
+    ("README.md", "every run trained from scratch (the manifest's `resumed_updates` are 0)",
+     checks.sacs_figure_trained_every_run_from_scratch),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",
@@ -105,7 +116,7 @@ CLAIMS = [
      checks.no_learner_reaches_the_goal_often_at_the_papers_budget),
     ("docs/verdict.md", "At the paper's budget no learner reaches the goal often",
      checks.no_learner_reaches_the_goal_often_at_the_papers_budget),
-    ("README.md", "The 20-seed cells pick PPO or PPO (Cauchy) in every scene",
+    ("README.md", "Among the paper's six, the 20-seed cells pick PPO or PPO (Cauchy) in every scene",
      checks.twenty_seed_picks_are_ppo_or_its_cauchy_twin_and_10x_reaches_the_goal_mostly),
     ("README.md", "DWA and the ego-graph planner succeed far more often than any learner in every scene.",
      checks.planners_beat_every_learner_in_every_scene),

@@ -5,6 +5,8 @@ is one line here, then `make docs`. A field that a results file no longer has is
 naming the block and the field.
 """
 
+import dataclasses
+
 from experiments.docs.render import Table
 from experiments.docs.verdict_blocks import VERDICT_BLOCKS
 from htron_jax import registry
@@ -43,6 +45,12 @@ def fig2_cost(path):
                       "experiments/common/budget.py; SAC's: the mean over seeds) / the training "
                       "seconds of the program it ran in, shared with that program's other methods "
                       "(2 programs at a time on 2 cores).")
+
+
+def only_added(table):
+    """A Fig. 2 table's rows of the methods not in the paper (SAC): the six's rows of a --with-added
+    run have the six-method run's numbers."""
+    return dataclasses.replace(table, where=(("method", registry.names(in_paper=False)),))
 
 
 def budget(path):
@@ -131,6 +139,8 @@ BLOCKS = {
     "fig2-literal": curves("results/fig2/summary.csv"),
     "fig2-cost-calibrated": fig2_cost("results/calibrated/fig2/summary.csv"),
     "fig2-cost-literal": fig2_cost("results/fig2/summary.csv"),
+    "fig2-sac-calibrated": only_added(curves("results/calibrated/fig2_with_sac/summary.csv")),
+    "fig2-cost-sac-calibrated": only_added(fig2_cost("results/calibrated/fig2_with_sac/summary.csv")),
     "fig3-calibrated": curves("results/calibrated/fig3/summary.csv"),
     "fig3-literal": curves("results/fig3/summary.csv"),
     "budget-calibrated": budget("results/calibrated/budget/summary.csv"),
@@ -235,6 +245,16 @@ BLOCKS = {
         ("`QUICK=1` from a fresh clone s", "{arms.threads.quick_from_scratch_s:.0f}"), ("date", "{date_utc:.10}")),
         note="One run on the 2-core CPU with nothing else running, from a fresh clone (no venv, no checkpoints); "
              "the `QUICK=1` run is timed after it in the same clone, and its set-up time is the same `make venv`."),
+    # the same command with SAC, from a checkpoint folder of its own (nothing loaded): the campaign's piece
+    "with-added-time": Table((("WITH_ADDED=1 make reproduce-fig2", "results/calibrated/fig2_with_sac/manifest.json"),),
+                             columns=(("command", "`{key}`"), ("the figure s", "{wall_time_s:.0f}"),
+                                      ("goal program s", "{train_wall_time_s.goal:.0f}"),
+                                      ("terrain program s", "{train_wall_time_s.terrain:.0f}"),
+                                      ("obstacle programs s", "{train_wall_time_s.obstacles:.0f}"), ("date", "{date_utc:.10}")),
+        note="One run of its command (`python -m experiments.paper fig2 --preset calibrated --with-added`) on the 2-core "
+             "CPU with nothing else running, from a checkpoint folder of its own: every run trained from scratch "
+             "(the manifest's `resumed_updates` are 0), in an existing venv (add the set-up time above). Per scene: "
+             "the training seconds of its programs, SAC's and the six's, compile included."),
     "fig2-speed": Table("results/bench/fig2_speed.json", rows="arms", columns=(
         ("arm", "{key}"), ("`make venv` s", "{make_venv_s:.0f}"),
         ("`make reproduce-fig2` s", "{make_reproduce_fig2_s:.0f}"), ("goal s", "{train_wall_time_s.goal:.0f}"),

@@ -80,6 +80,7 @@ VERDICT_BLOCKS = {
     "verdict": VERDICT,
     "which-method-fig2": which_method("results/calibrated/fig2/which_method.csv", 6),
     "which-method-fig2-literal": which_method("results/fig2/which_method.csv", 6),
+    "which-method-fig2-with-sac": which_method("results/calibrated/fig2_with_sac/which_method.csv", 6),
     "which-method-verdict": which_method("results/verdict/which_method.csv", 20),
     "sigma-test": Table("results/sigma/differences.csv", columns=(("sigma", "{sigma}"), ("HTRON minus", "{comparison}")),
                         pivot=("metric", (("return", "return", DIFF), ("return", "return: Holm p", HOLM),

@@ -105,3 +105,37 @@ def the_literal_reading_never_reaches_the_goal_at_10x():
         literal = json.load(f)["literal"]
     rates = literal["eval_goal_fraction_by_learning_rate"]
     return not literal["pass"] and len(rates) == 3 and all(v == 0 for v in rates.values())
+
+
+WITH_SAC = "results/calibrated/fig2_with_sac"
+
+
+def sac_leads_goal_and_terrain_from_more_gradient_steps_and_trails_with_obstacles():
+    s = _summary(WITH_SAC)
+    ret = {k: float(r["final_return_mean"]) for k, r in s.items()}
+    steps = [int(s[(scene, "sac")]["gradient_steps_per_run"]) / int(s[(scene, "ppo")]["gradient_steps_per_run"])
+             for scene in ("goal", "obstacles", "terrain")]
+    leads = all(ret[(scene, "sac")] == max(v for (sc, _), v in ret.items() if sc == scene) for scene in ("goal", "terrain"))
+    return leads and all(1.65 <= x < 1.85 for x in steps) and \
+        ret[("obstacles", "sac")] < min(ret[("obstacles", "reinforce")], ret[("obstacles", "ppo")])
+
+
+def the_sixs_rows_with_sac_are_the_six_method_runs():
+    six, with_sac = _summary(FIG2["calibrated"]), _summary(WITH_SAC)
+    def numbers(row):
+        return {k: v for k, v in row.items() if k != "joint_program_train_s"}
+
+    return all(numbers(with_sac[k]) == numbers(r) for k, r in six.items())
+
+
+def sac_is_the_pick_in_goal_and_terrain_and_no_learner_reaches_the_goal_with_obstacles():
+    picks = {r["scenario"]: r for r in _rows(f"{WITH_SAC}/which_method.csv")}
+    ret = {k: float(r["final_return_mean"]) for k, r in _summary(WITH_SAC).items()}
+    return all(picks[sc]["best"] == "sac" and ret[(sc, "sac")] == max(v for (s, _), v in ret.items() if s == sc)
+               for sc in ("goal", "terrain")) and float(picks["obstacles"]["best_goal_rate"]) == 0
+
+
+def sacs_figure_trained_every_run_from_scratch():
+    with open(os.path.join(ROOT, WITH_SAC, "manifest.json")) as f:
+        m = json.load(f)
+    return bool(m["resumed_updates"]) and not any(m["resumed_updates"].values()) and "--with-added" in m["command"]
