@@ -84,6 +84,13 @@ CLAIMS = [
      checks.sac_is_the_pick_in_goal_and_terrain_and_no_learner_reaches_the_goal_with_obstacles),
     ("README.md", "every run trained from scratch (the manifest's `resumed_updates` are 0)",
      checks.sacs_figure_trained_every_run_from_scratch),
+    ("docs/results.md", "SAC reaches the goal in more calibrated goal-reaching episodes than any other learner (one more than TRPO "
+                        "(Cauchy) of 102), and none of its "
+                        "episodes there ends short of the bump. On the uneven terrain half of its episodes flip the robot, more "
+                        "than any other learner's. In the obstacle scene none reaches the goal.",
+     checks.sac_reaches_the_goal_most_flips_most_on_terrain_and_never_arrives_with_obstacles),
+    ("docs/results.md", "(`results/calibrated/table1_with_sac/`; the six's rows there have the numbers above)",
+     checks.the_sixs_table1_rows_with_sac_are_the_six_method_rows),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -139,3 +139,29 @@ def sacs_figure_trained_every_run_from_scratch():
     with open(os.path.join(ROOT, WITH_SAC, "manifest.json")) as f:
         m = json.load(f)
     return bool(m["resumed_updates"]) and not any(m["resumed_updates"].values()) and "--with-added" in m["command"]
+
+
+TABLE1_WITH_SAC = "results/calibrated/table1_with_sac"
+LEARNERS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy", "sac")
+
+
+def sac_reaches_the_goal_most_flips_most_on_terrain_and_never_arrives_with_obstacles():
+    t = _table1(TABLE1_WITH_SAC)
+
+    def top(scene, field):
+        return max(LEARNERS, key=lambda m: float(t[(scene, m)][field]))
+
+    by_episodes = sorted(round(1.02 * float(t[("goal", m)]["success_rate_pct"])) for m in LEARNERS)
+    return top("goal", "success_rate_pct") == "sac" and by_episodes[-1] - by_episodes[-2] == 1 and \
+        max((m for m in LEARNERS if m != "sac"), key=lambda m: float(t[("goal", m)]["success_rate_pct"])) == "trpo_cauchy" and float(t[("goal", "sac")]["end_short_of_halfway_pct"]) == 0 and \
+        top("terrain", "flip_rate_pct") == "sac" and float(t[("terrain", "sac")]["flip_rate_pct"]) == 50 and \
+        float(t[("obstacles", "sac")]["success_rate_pct"]) == 0
+
+
+def the_sixs_table1_rows_with_sac_are_the_six_method_rows():
+    six, with_sac = _table1("results/calibrated/table1"), _table1(TABLE1_WITH_SAC)
+
+    def numbers(row):
+        return {k: v for k, v in row.items() if k != "program_train_s"}
+
+    return all(numbers(with_sac[k]) == numbers(r) for k, r in six.items())
