@@ -91,6 +91,10 @@ CLAIMS = [
      checks.sac_reaches_the_goal_most_flips_most_on_terrain_and_never_arrives_with_obstacles),
     ("docs/results.md", "(`results/calibrated/table1_with_sac/`; the six's rows there have the numbers above)",
      checks.the_sixs_table1_rows_with_sac_are_the_six_method_rows),
+    ("docs/results.md", "In the literal preset SAC has the highest mean return in goal reaching and in the obstacle scene, and "
+                        "PPO (Cauchy) on the uneven terrain. Its goal-reaching and terrain returns are almost the same in "
+                        "every seed (half-widths below 1).",
+     checks.literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_agree),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -141,6 +141,7 @@ BLOCKS = {
     "fig2-cost-literal": fig2_cost("results/fig2/summary.csv"),
     "fig2-sac-calibrated": only_added(curves("results/calibrated/fig2_with_sac/summary.csv")),
     "fig2-cost-sac-calibrated": only_added(fig2_cost("results/calibrated/fig2_with_sac/summary.csv")),
+    "fig2-sac-literal": only_added(curves("results/fig2_with_sac/summary.csv")),
     "fig3-calibrated": curves("results/calibrated/fig3/summary.csv"),
     "fig3-literal": curves("results/fig3/summary.csv"),
     "budget-calibrated": budget("results/calibrated/budget/summary.csv"),

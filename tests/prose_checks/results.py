@@ -165,3 +165,13 @@ def the_sixs_table1_rows_with_sac_are_the_six_method_rows():
         return {k: v for k, v in row.items() if k != "program_train_s"}
 
     return all(numbers(with_sac[k]) == numbers(r) for k, r in six.items())
+
+
+def literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_agree():
+    s = _summary("results/fig2_with_sac")
+
+    def lead(scene):
+        return max((r for (sc, _), r in s.items() if sc == scene), key=lambda r: float(r["final_return_mean"]))["method"]
+
+    return (lead("goal"), lead("obstacles"), lead("terrain")) == ("sac", "sac", "ppo_cauchy") and \
+        all(float(s[(scene, "sac")]["final_return_ci95"]) < 1 for scene in ("goal", "terrain"))
