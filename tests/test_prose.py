@@ -95,6 +95,13 @@ CLAIMS = [
                         "PPO (Cauchy) on the uneven terrain. Its goal-reaching and terrain returns are almost the same in "
                         "every seed (half-widths below 1).",
      checks.literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_agree),
+    ("docs/results.md", "In the literal preset every SAC evaluation episode ends short of halfway, in all three scenes, though "
+                        "its training return is the highest in two of them.",
+     checks.literal_sac_ends_short_of_halfway_everywhere_and_the_ppos_reach_the_bump),
+    ("docs/results.md", "In the literal preset SAC has the highest mean return in goal reaching and in the obstacle scene",
+     checks.literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_agree),
+    ("docs/results.md", "PPO and PPO (Cauchy) at least reach the bump in some goal-reaching and terrain episodes.",
+     checks.literal_sac_ends_short_of_halfway_everywhere_and_the_ppos_reach_the_bump),
     ("docs/physics.md", "No row is \"different\": no engine effect was detected.",
      checks.no_engine_reading_is_different_and_most_others_undetermined),
     ("docs/physics.md", "Most other readings are undetermined: 6 seeds cannot show equivalence at these margins.",

@@ -152,6 +152,7 @@ BLOCKS = {
     "endstates-literal": end_states("results/table1/table1.csv"),
     "table1-sac-calibrated": only_added(table1("results/calibrated/table1_with_sac/table1.csv")),
     "endstates-sac-calibrated": only_added(end_states("results/calibrated/table1_with_sac/table1.csv")),
+    "endstates-sac-literal": only_added(end_states("results/table1_with_sac/table1.csv")),
     "study-planners": Table("results/study/planners.csv", columns=(("scenario", "{scenario}"), ("axis", "{axis}"), ("value", "{value}")),
                             pivot=("planner", (("dwa", "DWA success % (paper)"), ("ego_graph", "Ego-graph success % (paper)"),
                                                ("dwa", "DWA: R1", "{r1_pass}"), ("ego_graph", "Ego-graph: R1", "{r1_pass}")),

@@ -175,3 +175,10 @@ def literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_a
 
     return (lead("goal"), lead("obstacles"), lead("terrain")) == ("sac", "sac", "ppo_cauchy") and \
         all(float(s[(scene, "sac")]["final_return_ci95"]) < 1 for scene in ("goal", "terrain"))
+
+
+def literal_sac_ends_short_of_halfway_everywhere_and_the_ppos_reach_the_bump():
+    t = _table1("results/table1_with_sac")
+    scenes = ("goal", "obstacles", "terrain")
+    return all(float(t[(sc, "sac")]["end_short_of_halfway_pct"]) == 100 for sc in scenes) and \
+        all(float(t[(sc, m)]["end_near_halfway_pct"]) > 0 for sc in ("goal", "terrain") for m in ("ppo", "ppo_cauchy"))
