@@ -48,10 +48,10 @@ CLAIMS = [
      checks.sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_goal),
     ("docs/results.md", "In the calibrated goal scene most PPO episodes end near the halfway bump, the paper's trap. Most HTRON "
                         "and Reinforce episodes end short of it", checks.most_ppo_episodes_end_near_halfway_most_htron_and_reinforce_short_of_it),
-    ("docs/algorithms.md", "agrees with Brax's SAC within the intervals at every point but one, where ours is lower; at the "
+    ("docs/algorithms.md", "agrees with Brax's SAC within the intervals at every point but one, where ours is higher; at the "
                            "last point the interval of the difference includes zero. Four seeds resolve only large "
                            "differences: at the last point that interval is wider than ±100 in return.",
-     checks.ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_lower),
+     checks.ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_higher),
     ("docs/algorithms.md", "Ours steps slightly slower per env step than Brax's here", checks.ours_steps_slower_than_braxs_sac),
     ("docs/study.md", "No terrain passes: with 80 or more bumps DWA tips and never reaches the goal, while Ego-graph always does.",
      checks.with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives),

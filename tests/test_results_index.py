@@ -29,7 +29,9 @@ def test_the_pending_list_names_only_results_that_exist_and_are_not_fresh(rows):
 
 
 def test_the_index_doc_is_up_to_date():
-    assert ri.write(check=True) == [], "run `make docs`"
+    from experiments.campaign.__main__ import pending_pieces
+
+    assert ri.write(check=True, pending=pending_pieces()) == [], "run `make docs`"
 
 
 def test_status_names_each_problem(monkeypatch):
@@ -47,3 +49,17 @@ def test_status_names_each_problem(monkeypatch):
     assert ri.status({**good, "device": {"cpu_count": 2}}, code) == "fresh"  # a 2-CPU pool before it was fixed
     assert ri.status(good, "d" * 16) == "other training code"
     assert ri.status({**good, "training_code": "d" * 16}, "d" * 16) == "fresh"  # a recorded digest wins
+
+
+def test_the_index_lists_the_pieces_not_made_yet_with_their_estimates():
+    from experiments.campaign.__main__ import pending_pieces
+
+    pending = pending_pieces()
+    text = ri.render([], "abc", pending)
+    assert "## Not made yet" in text
+    for p in pending:
+        assert f"| {p['piece']} | {p['command']} | {p['minutes']:.0f} |" in text
+    assert "has run every piece." in ri.render([], "abc", ())
+    one = [dict(piece="verdict slice: SAC", command="python -m experiments.verdict --slice added", minutes=18.4)]
+    assert "has 1 piece still to run, about 0.3 h" in ri.render([], "abc", one)
+    assert "| verdict slice: SAC | python -m experiments.verdict --slice added | 18 |" in ri.render([], "abc", one)

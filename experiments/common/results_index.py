@@ -133,7 +133,9 @@ COLUMNS = (("result", "result"), ("command", "command"), ("commit", "commit"), (
            ("date", "date"), ("wall s", "wall_s"), ("status", "status"))
 
 
-def render(all_rows: list, code_today: str) -> str:
+def render(all_rows: list, code_today: str, pending=()) -> str:
+    """The index page; `pending`: the pieces `make reproduce-all` has still to run (name, command,
+    minutes), listed with their estimates under "Not made yet"."""
     fresh = sum(r["status"] == "fresh" for r in all_rows)
     lines = ["# Results index", "",
              "Every committed result, from its manifest: the command that made it, the commit and the training code it ran.",
@@ -144,14 +146,23 @@ def render(all_rows: list, code_today: str) -> str:
     for r in all_rows:
         lines.append("| " + " | ".join(f"`{r[k]}`" if k == "result" else str(r[k]).replace("|", "\\|")
                                        for _, k in COLUMNS) + " |")
+    lines += ["", "## Not made yet", ""]
+    if pending:
+        hours = sum(p["minutes"] for p in pending) / 60
+        lines += [f"`make reproduce-all` has {len(pending)} piece{'s' * (len(pending) != 1)} still to run, about {hours:.1f} h on 2 cores "
+                  "(`make reproduce-status` says how each estimate is made):", "",
+                  "| piece | command | estimate min |", "| --- | --- | --- |"]
+        lines += [f"| {p['piece']} | {p['command']} | {p['minutes']:.0f} |" for p in pending]
+    else:
+        lines.append("`make reproduce-all` has run every piece.")
     return "\n".join(lines) + "\n\nWritten by `make docs` (experiments/common/results_index.py).\n"
 
 
-def write(check: bool) -> list:
+def write(check: bool, pending=()) -> list:
     """Rewrite (or, with `check`, compare) docs/results-index.md; the names of what differs."""
     path = os.path.join(ROOT, INDEX_DOC)
     code = today()
-    text = render(rows(code), code)
+    text = render(rows(code), code, pending)
     old = open(path).read() if os.path.exists(path) else None
     if old == text:
         return []

@@ -7,6 +7,7 @@ and the index of every committed result (docs/results-index.md).
 import argparse
 import sys
 
+from experiments.campaign.__main__ import pending_pieces
 from experiments.common import results_index
 from experiments.docs.blocks import BLOCKS, labels
 from experiments.docs.render import run
@@ -17,7 +18,7 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true", help="compare only; exit 1 if a block is out of date")
     args = parser.parse_args(argv)
     status = run(BLOCKS, labels(), check=args.check)
-    for path in results_index.write(check=args.check):
+    for path in results_index.write(check=args.check, pending=pending_pieces()):
         print(("out of date: " if args.check else "rewrote: ") + path)
         status = 1 if args.check else status
     return status

@@ -121,11 +121,11 @@ def every_cluster_run_wrote_the_in_process_bytes():
     b = _bench("cluster")
     return b["summary"]["all_bytes_identical"] and all(r["episodes_csv_identical_to_in_process"] for r in b["runs"])
 
-def ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_lower():
+def ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_higher():
     points = [c["return"] for c in _bench("sac")["comparison"]]
     apart = [p for p in points if not p["interval_covers_0"]]
     last = points[-1]["diff_ci95"]
-    return len(apart) == 1 and apart[0]["diff"] < 0 and points[-1]["interval_covers_0"] and (last[1] - last[0]) / 2 > 100
+    return len(apart) == 1 and apart[0]["diff"] > 0 and points[-1]["interval_covers_0"] and (last[1] - last[0]) / 2 > 100
 
 def ours_steps_slower_than_braxs_sac():
     speed = _bench("sac")["speed"]
