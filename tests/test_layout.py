@@ -1,7 +1,8 @@
 """experiments/ is layered: common < sweeps < the packages that make outputs (paper, brax_ppo,
 control) < bench, study, mechanism and ablation (bench reruns the paper's pipeline, e.g. on either engine;
 the others reuse the paper's labels, specs and evaluation; none imports another) < verdict
-(the study's readings at 20 seeds) < docs (tables from everyone's results). Every
+(the study's readings at 20 seeds) < campaign (the re-make, piece by piece) < docs (tables from
+everyone's results, and the pieces the campaign has still to run). Every
 import between its modules, lazy ones inside functions included, goes down a layer or stays in
 its package, and no import chain comes back to where it started. Read from the source with
 `ast`; nothing is imported."""
@@ -12,7 +13,7 @@ import os
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "brax_ppo": 2, "control": 2, "bench": 3, "mechanism": 3, "ablation": 3, "study": 3, "verdict": 4, "sigma_test": 4, "docs": 5, "campaign": 6}
+LAYERS = {"common": 0, "sweeps": 1, "paper": 2, "brax_ppo": 2, "control": 2, "bench": 3, "mechanism": 3, "ablation": 3, "study": 3, "verdict": 4, "sigma_test": 4, "campaign": 5, "docs": 6}
 
 
 def modules(root=os.path.join(REPO, "experiments")):
