@@ -17,10 +17,12 @@ def _engines():
               for m, r in e["curve_equivalence"].items()]
     return planners, curves
 
+
 def goal_planner_rows_and_htrons_goal_rate_equivalent_across_engines():
     planners, curves = _engines()
     return all(set(v.values()) == {"equivalent within margin"} for s, v in planners if s == "goal") and \
         dict(curves)["goal htron"]["goal_fraction"] == "equivalent within margin"
+
 
 def no_engine_reading_is_different_and_most_others_undetermined():
     planners, curves = _engines()
@@ -28,6 +30,7 @@ def no_engine_reading_is_different_and_most_others_undetermined():
     others = [w for s, v in planners if s != "goal" for w in v.values()] + \
         [w for m, v in curves for k, w in v.items() if not (m == "goal htron" and k == "goal_fraction")]
     return "different" not in readings and 2 * others.count("undetermined") > len(others)
+
 
 def the_one_agreement_miss_is_a_stop_on_a_terrain_layout_where_both_flip():
     with open(os.path.join(ROOT, "results/physics/physics.json")) as f:
@@ -38,28 +41,34 @@ def the_one_agreement_miss_is_a_stop_on_a_terrain_layout_where_both_flip():
               if pair["yaw_gap_pct"][i] > targets["yaw_gap_pct"] or pair["end_gap_m"][i] > targets["end_gap_m"]]
     return len(misses) == 1 and misses[0][:2] == ("terrain/calibrated", "stop") and misses[0][3] == [True, True]
 
+
 def mjx_steps_at_a_fifth_of_c_on_the_cpu():
     with open(os.path.join(ROOT, "results/physics/physics.json")) as f:
         p = json.load(f)
     summary = p["results"]["current"]["summary"]
     return p["device"]["platform"] == "cpu" and summary["cost_batch"] == 36 and round(summary["mjx_over_c"], 2) == 0.18
 
+
 def _fig2_speed():
     with open(os.path.join(ROOT, "results/bench/fig2_speed.json")) as f:
         return json.load(f)
 
+
 def threads_about_the_baselines_wall_and_the_goal_not_met():
     s = _fig2_speed()["summary"]
     return not s["threads_meets_goal"] and abs(s["threads_over_baseline"] - 1) < 0.1
+
 
 def a_perfect_packing_is_above_the_goal():
     b = _fig2_speed()
     return sum(b["arms"]["threads"]["train_wall_time_s"].values()) / 2 > \
         b["summary"]["goal_ratio_max"] * b["arms"]["baseline"]["make_reproduce_fig2_s"]
 
+
 def worker_processes_are_slower_than_threads():
     s = _fig2_speed()["summary"]
     return s["processes_over_threads"] > 1 and s["pinned-processes_over_threads"] > 1
+
 
 def every_arm_reproduces_and_so_does_the_quick_run():
     arms = _fig2_speed()["arms"]
@@ -68,12 +77,14 @@ def every_arm_reproduces_and_so_does_the_quick_run():
     ok = ("byte-identical", "the same numbers", "manifest rewritten")
     return said and all(v.startswith(ok) for v in said) and arms["threads"]["quick_reproduction"]
 
+
 def fig2_programs_add_up_to_nearly_twice_the_wall():
     rows = _rows("results/calibrated/fig2/summary.csv")
     programs = {(r["scenario"], r["joint_program_train_s"]) for r in rows}
     with open(os.path.join(ROOT, "results/calibrated/fig2/manifest.json")) as f:
         wall = json.load(f)["wall_time_s"]
     return len(programs) == 4 and 1.6 < sum(float(s) for _, s in programs) / wall <= 2.0
+
 
 def the_obstacle_step_about_twice_the_goal_step():
     k = _bench("lidar")["kernels"]
@@ -85,9 +96,11 @@ def the_scan_about_two_fifths_of_the_obstacle_step_mostly_the_terrain_march():
     scan = k["scan_components"]["wall_us"]
     return 0.3 < scan / k["env.step"]["wall_us"] < 0.5 and k["terrain_march"]["wall_us"] > scan / 2
 
+
 def the_joint_program_wins_for_goals_and_loses_with_obstacles():
     s = _bench("joint")["scenarios"]
     return s["goal"]["speedup_joint_vs_separate_2_at_a_time"] > 1 > s["obstacles"]["speedup_joint_vs_separate_2_at_a_time"]
+
 
 def mjx_slower_than_c_but_the_obstacle_env_at_batch_1_and_at_most_075x_from_batch_8():
     b = _bench("env")
@@ -121,11 +134,13 @@ def every_cluster_run_wrote_the_in_process_bytes():
     b = _bench("cluster")
     return b["summary"]["all_bytes_identical"] and all(r["episodes_csv_identical_to_in_process"] for r in b["runs"])
 
+
 def ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_higher():
     points = [c["return"] for c in _bench("sac")["comparison"]]
     apart = [p for p in points if not p["interval_covers_0"]]
     last = points[-1]["diff_ci95"]
     return len(apart) == 1 and apart[0]["diff"] > 0 and points[-1]["interval_covers_0"] and (last[1] - last[0]) / 2 > 100
+
 
 def ours_steps_slower_than_braxs_sac():
     speed = _bench("sac")["speed"]

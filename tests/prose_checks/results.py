@@ -13,8 +13,10 @@ def no_learner_reaches_the_goal_often_at_the_papers_budget():
     paths = (f"{VERDICT}/which_method.csv", "results/calibrated/fig2/which_method.csv", "results/fig2/which_method.csv")
     return all(float(r["best_goal_rate"]) < 0.1 for p in paths for r in _rows(p) if r["budget"] == "1x")
 
+
 def no_literal_learner_reaches_the_goal():
     return all(float(r["best_goal_rate"]) == 0 for r in _rows("results/fig2/which_method.csv"))
+
 
 def planners_beat_every_learner_in_every_scene():
     ok = True
@@ -25,6 +27,7 @@ def planners_beat_every_learner_in_every_scene():
             planners = min(rate.pop("dwa"), rate.pop("ego_graph"))
             ok &= planners > 5 * max(max(rate.values()), 1.0)
     return ok
+
 
 def fig3_takes_htron_and_the_cauchy_rows_from_fig2():
     ok = True
@@ -38,40 +41,57 @@ def fig3_takes_htron_and_the_cauchy_rows_from_fig2():
                 ok &= r["final_return_mean"] == fig2[(r["scenario"], r["method"])]["final_return_mean"]
     return ok
 
+
 def at_10x_the_gaussian_and_cauchy_ppo_trpo_learn_and_htron_reinforce_never():
     rate = {r["method"]: float(r["final_success_rate"]) for r in _rows("results/calibrated/budget/summary.csv")}
     return all(rate[m] > 0 for m in ("ppo", "trpo", "ppo_cauchy", "trpo_cauchy")) and \
         rate["htron"] == rate["reinforce"] == 0
 
+
 def brax_ppo_literal_earns_only_heading_reward_and_ends_further_away():
     rows = _rows("results/brax_ppo/htron_goal/final_eval.csv")
     return all(abs(float(r["return"]) - float(r["reward/heading"])) < 1e-3 and float(r["goal_progress"]) < 0 for r in rows)
+
 
 def brax_ppo_calibrated_stops_at_the_halfway_bump():
     with open(os.path.join(ROOT, "results/brax_ppo/htron_goal_calibrated/manifest.json")) as f:
         ends = json.load(f)["final_eval_end_states"]
     return ends["near_halfway"] == 1.0 and ends["goal"] == 0.0
 
+
 def _summary(folder):
     return {(r["scenario"], r["method"]): r for r in _rows(f"{folder}/summary.csv")}
+
+
+def _leader(summary, scene):
+    """The method with the highest mean last-20 return in `scene`."""
+    return max((r for (sc, _), r in summary.items() if sc == scene), key=lambda r: float(r["final_return_mean"]))["method"]
+
+
+def _same_numbers(six, with_added, seconds_field):
+    """The six's rows of a --with-added run are the six-method run's, but for their program's seconds."""
+    def numbers(row):
+        return {k: v for k, v in row.items() if k != seconds_field}
+
+    return all(numbers(with_added[k]) == numbers(r) for k, r in six.items())
 
 
 FIG2 = {"calibrated": "results/calibrated/fig2", "literal": "results/fig2"}
 FIG3 = {"calibrated": "results/calibrated/fig3", "literal": "results/fig3"}
 
+
 def ppo_leads_goal_and_terrain_but_ppo_cauchy_on_the_literal_terrain_intervals_overlap():
     for preset, folder in FIG2.items():
         s = _summary(folder)
         for scene in ("goal", "terrain"):
-            rows = [r for (sc, _), r in s.items() if sc == scene]
-            lead = max(rows, key=lambda r: float(r["final_return_mean"]))["method"]
-            if lead != ("ppo_cauchy" if (preset, scene) == ("literal", "terrain") else "ppo"):
+            if _leader(s, scene) != ("ppo_cauchy" if (preset, scene) == ("literal", "terrain") else "ppo"):
                 return False
             ppo, cauchy = s[(scene, "ppo")], s[(scene, "ppo_cauchy")]
             gap = abs(float(ppo["final_return_mean"]) - float(cauchy["final_return_mean"]))
             if gap >= float(ppo["final_return_ci95"]) + float(cauchy["final_return_ci95"]):
                 return False
     return True
+
 
 def sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_goal():
     for preset in FIG2:
@@ -85,13 +105,16 @@ def sigma_half_raises_ppo_in_goal_and_terrain_and_reinforce_never_reaches_the_go
             return False
     return True
 
+
 def _table1(folder):
     return {(r["scenario"], r["method"]): r for r in _rows(f"{folder}/table1.csv")}
+
 
 def most_ppo_episodes_end_near_halfway_most_htron_and_reinforce_short_of_it():
     t = _table1("results/calibrated/table1")
     return float(t[("goal", "ppo")]["end_near_halfway_pct"]) > 50 and all(
         float(t[("goal", m)]["end_short_of_halfway_pct"]) > 50 for m in ("htron", "reinforce"))
+
 
 def with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives():
     rows = [r for r in _rows("results/study/planners.csv") if r["axis"] == "terrain bumps" and int(r["value"]) >= 80]
@@ -99,6 +122,7 @@ def with_80_or_more_bumps_dwa_always_tips_and_ego_graph_always_arrives():
     return bool(rows) and all(float(r["success_pct"]) == 0 and float(r["flip_pct"]) == 100
                               for (_, p), r in by.items() if p == "dwa") and \
         all(float(r["success_pct"]) == 100 for (_, p), r in by.items() if p == "ego_graph")
+
 
 def the_literal_reading_never_reaches_the_goal_at_10x():
     with open(os.path.join(ROOT, "results/study/learnability.json")) as f:
@@ -115,24 +139,17 @@ def sac_leads_goal_and_terrain_from_more_gradient_steps_and_trails_with_obstacle
     ret = {k: float(r["final_return_mean"]) for k, r in s.items()}
     steps = [int(s[(scene, "sac")]["gradient_steps_per_run"]) / int(s[(scene, "ppo")]["gradient_steps_per_run"])
              for scene in ("goal", "obstacles", "terrain")]
-    leads = all(ret[(scene, "sac")] == max(v for (sc, _), v in ret.items() if sc == scene) for scene in ("goal", "terrain"))
-    return leads and all(1.65 <= x < 1.85 for x in steps) and \
+    return all(_leader(s, scene) == "sac" for scene in ("goal", "terrain")) and all(1.65 <= x < 1.85 for x in steps) and \
         ret[("obstacles", "sac")] < min(ret[("obstacles", "reinforce")], ret[("obstacles", "ppo")])
 
 
 def the_sixs_rows_with_sac_are_the_six_method_runs():
-    six, with_sac = _summary(FIG2["calibrated"]), _summary(WITH_SAC)
-    def numbers(row):
-        return {k: v for k, v in row.items() if k != "joint_program_train_s"}
-
-    return all(numbers(with_sac[k]) == numbers(r) for k, r in six.items())
+    return _same_numbers(_summary(FIG2["calibrated"]), _summary(WITH_SAC), "joint_program_train_s")
 
 
 def sac_is_the_pick_in_goal_and_terrain_and_no_learner_reaches_the_goal_with_obstacles():
-    picks = {r["scenario"]: r for r in _rows(f"{WITH_SAC}/which_method.csv")}
-    ret = {k: float(r["final_return_mean"]) for k, r in _summary(WITH_SAC).items()}
-    return all(picks[sc]["best"] == "sac" and ret[(sc, "sac")] == max(v for (s, _), v in ret.items() if s == sc)
-               for sc in ("goal", "terrain")) and float(picks["obstacles"]["best_goal_rate"]) == 0
+    picks, summary = {r["scenario"]: r for r in _rows(f"{WITH_SAC}/which_method.csv")}, _summary(WITH_SAC)
+    return all(picks[sc]["best"] == _leader(summary, sc) == "sac" for sc in ("goal", "terrain")) and float(picks["obstacles"]["best_goal_rate"]) == 0
 
 
 def sacs_figure_trained_every_run_from_scratch():
@@ -148,32 +165,24 @@ LEARNERS = ("htron", "reinforce", "ppo", "trpo", "ppo_cauchy", "trpo_cauchy", "s
 def sac_reaches_the_goal_most_flips_most_on_terrain_and_never_arrives_with_obstacles():
     t = _table1(TABLE1_WITH_SAC)
 
-    def top(scene, field):
-        return max(LEARNERS, key=lambda m: float(t[(scene, m)][field]))
+    def ranked(scene, field):
+        return sorted(LEARNERS, key=lambda m: float(t[(scene, m)][field]))
 
-    by_episodes = sorted(round(1.02 * float(t[("goal", m)]["success_rate_pct"])) for m in LEARNERS)
-    return top("goal", "success_rate_pct") == "sac" and by_episodes[-1] - by_episodes[-2] == 1 and \
-        max((m for m in LEARNERS if m != "sac"), key=lambda m: float(t[("goal", m)]["success_rate_pct"])) == "trpo_cauchy" and float(t[("goal", "sac")]["end_short_of_halfway_pct"]) == 0 and \
-        top("terrain", "flip_rate_pct") == "sac" and float(t[("terrain", "sac")]["flip_rate_pct"]) == 50 and \
+    goal = ranked("goal", "success_rate_pct")
+    episodes = [round(1.02 * float(t[("goal", m)]["success_rate_pct"])) for m in goal[-2:]]  # of 102
+    return goal[-2:] == ["trpo_cauchy", "sac"] and episodes[1] - episodes[0] == 1 and \
+        float(t[("goal", "sac")]["end_short_of_halfway_pct"]) == 0 and \
+        ranked("terrain", "flip_rate_pct")[-1] == "sac" and float(t[("terrain", "sac")]["flip_rate_pct"]) == 50 and \
         float(t[("obstacles", "sac")]["success_rate_pct"]) == 0
 
 
 def the_sixs_table1_rows_with_sac_are_the_six_method_rows():
-    six, with_sac = _table1("results/calibrated/table1"), _table1(TABLE1_WITH_SAC)
-
-    def numbers(row):
-        return {k: v for k, v in row.items() if k != "program_train_s"}
-
-    return all(numbers(with_sac[k]) == numbers(r) for k, r in six.items())
+    return _same_numbers(_table1("results/calibrated/table1"), _table1(TABLE1_WITH_SAC), "program_train_s")
 
 
 def literal_sac_leads_goal_and_obstacles_ppo_cauchy_the_terrain_and_sacs_seeds_agree():
     s = _summary("results/fig2_with_sac")
-
-    def lead(scene):
-        return max((r for (sc, _), r in s.items() if sc == scene), key=lambda r: float(r["final_return_mean"]))["method"]
-
-    return (lead("goal"), lead("obstacles"), lead("terrain")) == ("sac", "sac", "ppo_cauchy") and \
+    return tuple(_leader(s, scene) for scene in ("goal", "obstacles", "terrain")) == ("sac", "sac", "ppo_cauchy") and \
         all(float(s[(scene, "sac")]["final_return_ci95"]) < 1 for scene in ("goal", "terrain"))
 
 
