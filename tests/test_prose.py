@@ -186,6 +186,11 @@ CLAIMS = [
      checks.no_literal_learner_reaches_the_goal),
     ("docs/verdict.md", "DWA and the ego-graph planner succeed far more often than any learner in every scene",
      checks.planners_beat_every_learner_in_every_scene),
+    ("README.md", "SAC's 20-seed cells are not made yet.", checks.sacs_twenty_seed_cells_are_not_made_yet),
+    ("docs/verdict.md", "its 20-seed cells are not made yet, so no verdict compares it with PPO.",
+     checks.sacs_twenty_seed_cells_are_not_made_yet),
+    ("docs/verdict.md", "The verdict's cells (20 seeds; SAC's 20-seed runs are not made yet, so it is not in this table):",
+     checks.sacs_twenty_seed_cells_are_not_made_yet),
 ]
 
 

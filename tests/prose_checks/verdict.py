@@ -217,3 +217,12 @@ def ppo_gains_from_sigma_and_is_not_different_from_htron_at_the_smallest_two():
     ppo = [float(rows[s]["other_mean"]) for s in sigmas]
     return ppo == sorted(ppo) and all(float(rows[s]["holm_p"]) >= 0.05 for s in sigmas[:2]) and \
         float(rows[sigmas[-1]]["holm_p"]) < 0.05
+
+
+def sacs_twenty_seed_cells_are_not_made_yet():
+    """True until the assembled verdict holds SAC's rows: the assemble then drops "added" from
+    left_out, this fails, and the sentences saying SAC's cells are pending must be rewritten."""
+    with open(os.path.join(ROOT, VERDICT, "manifest.json")) as f:
+        config = json.load(f)["config"]
+    rows = {r["method"] for r in _rows(f"{VERDICT}/per_seed.csv")}
+    return "added" in config.get("left_out", ()) and "sac" not in config["methods"] and "sac" not in rows
