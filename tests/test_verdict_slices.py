@@ -65,6 +65,31 @@ def test_assembly_orders_rows_as_the_uncut_run_and_leaves_a_partial_added_group_
         slices.assemble_rows(str(tmp_path), cells, (0, 1))
 
 
+def test_assemble_reads_the_slices_rows_and_writes_nothing_when_the_read_out_fails(tmp_path):
+    """per_seed.csv is written with the tables, never before them: a read-out that fails (the
+    planners' scales, a plot) leaves the committed verdict folder whole."""
+    specs = lambda *ms: tuple(SimpleNamespace(method=m) for m in ms)  # noqa: E731
+    cells = [c.Cell("a", "r", "goal", specs("htron", "sac"), (("1x", 4),))]
+    rows = [_row("a", m, "1x", seed, 1.5 * seed + len(m)) for m in ("htron", "sac") for seed in (0, 1)]
+    for name, group in (("paper_all_seeds_0-1", "htron"), ("added_all_seeds_0-1", "sac")):
+        atomic_write_csv(str(tmp_path / "slices" / name / "per_seed.csv"), [r for r in rows if r["method"] == group])
+        (tmp_path / "slices" / name / "manifest.json").write_text(json.dumps({"git_commit": "c", "wall_time_s": 1}))
+    (tmp_path / "per_seed.csv").write_text("the committed verdict\n")
+    seen = {}
+
+    def failing_read_out(folder, kept, read_rows, check, t0, config):
+        seen.update(rows=read_rows, config=config, methods=[s.method for s in kept[0].specs])
+        raise RuntimeError("the planners failed")
+
+    with pytest.raises(RuntimeError, match="the planners failed"):
+        slices.assemble(str(tmp_path), cells, dict(seeds=(0, 1), updates=4), failing_read_out, {})
+    assert (tmp_path / "per_seed.csv").read_text() == "the committed verdict\n"
+    atomic_write_csv(str(tmp_path / "expected.csv"), rows)
+    assert seen["rows"] == readout.load_per_seed(str(tmp_path / "expected.csv"))
+    assert seen["methods"] == ["htron", "sac"] and seen["config"]["with_added"] is True
+    assert sorted(seen["config"]["assembled_from"]) == ["slices/added_all_seeds_0-1", "slices/paper_all_seeds_0-1"]
+
+
 def test_the_prefix_check_of_committed_returns_is_readouts_on_the_runs():
     def run(method, returns):
         r = np.asarray(returns, float)

@@ -21,7 +21,7 @@ import os
 import numpy as np
 
 from experiments.common.provenance import REPO_ROOT, atomic_savefig
-from experiments.common.rows import load_rows
+from experiments.common.rows import load_rows, rows_of_text
 from experiments.common.equivalence import GOAL_RATE_MARGIN, RETURN_MARGIN_OF_SCALE, claim, read_family
 from experiments.common.stats import ALPHA, welch_diff_ci95
 from experiments.common.which_method import which_method
@@ -160,6 +160,11 @@ def which_method_rows(rows, last: int = LAST) -> list:
 def load_per_seed(path: str) -> list:
     """per_seed.csv's rows, typed as per_seed_rows writes them."""
     return load_rows(path, PER_SEED_TYPES)
+
+
+def per_seed_of_text(text: str, source: str) -> list:
+    """load_per_seed on per_seed.csv's text before it is written (the assembled slices)."""
+    return rows_of_text(text, PER_SEED_TYPES, source)
 
 
 def prefix_check(budget_results, short_results, episodes: int) -> dict:

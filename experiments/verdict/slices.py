@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from experiments.common.provenance import atomic_write_csv, atomic_write_json, atomic_write_text, manifest
+from experiments.common.provenance import atomic_write_csv, atomic_write_json, manifest
 from experiments.sweeps.runner import per_episode
 from experiments.verdict import readout
 from htron_jax import registry
@@ -152,11 +152,11 @@ def assemble_rows(folder, cells, seeds) -> tuple:
 
 
 def assemble(folder, cells, size, write_outputs, config):
-    """Write the verdict folder from its slices (write_outputs: the CLI's tables and manifest)."""
+    """Write the verdict folder from its slices (write_outputs: the CLI's tables and manifest, and
+    per_seed.csv after the tables, so a read-out that fails leaves the folder as it was)."""
     t0 = time.time()
     text, prefix, used, left_out = assemble_rows(folder, cells, size["seeds"])
-    atomic_write_text(os.path.join(folder, "per_seed.csv"), text)
-    rows = readout.load_per_seed(os.path.join(folder, "per_seed.csv"))
+    rows = readout.per_seed_of_text(text, os.path.join(folder, FOLDER, "*", "per_seed.csv"))
     check = prefix_check_of_rows(prefix, size["updates"])
     kept = [dataclasses.replace(cell, specs=tuple(s for s in cell.specs if not ("added" in left_out
                                                                                 and in_group(s.method, "added"))))
