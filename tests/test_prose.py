@@ -70,9 +70,11 @@ CLAIMS = [
     ("docs/speed.md", "The joint program wins in the goal scene and loses in the obstacle scene",
      checks.the_joint_program_wins_for_goals_and_loses_with_obstacles),
     ("docs/cluster.md", "The overhead goal is met at both sizes: two Dask workers take about as long as the in-process engine "
-                        "on the same two CPUs. The speed-up goal is missed at both sizes",
+                        "on the same two CPUs. The speed-up goal is missed at both sizes: two workers on the 2-core CPU "
+                        "do not take half the time of one.",
      checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
     ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
+    ("docs/cluster.md", "On 2 cores threads are the fastest for Fig. 2", checks.worker_processes_are_slower_than_threads),
     ("docs/results.md", "SAC has the highest mean return of any learner in calibrated goal reaching and on the uneven terrain, "
                         "and takes 1.7x to 1.8x PPO's gradient steps. In the obstacle scene its return is below Reinforce's "
                         "and PPO's.", checks.sac_leads_goal_and_terrain_from_more_gradient_steps_and_trails_with_obstacles),
@@ -158,7 +160,8 @@ CLAIMS = [
      checks.the_pairs_never_differ_mostly_undetermined),
     ("docs/verdict.md", "HTRON's return is lower in every read but the obstacle scene, where nothing learns and the "
                         "difference is undetermined.", checks.htron_below_ppo_but_in_the_obstacle_scene),
-    ("docs/verdict.md", "Its goal rate is lower at 10x", checks.ppo_reaches_the_goal_more_often_at_10x),
+    ("docs/verdict.md", "Its goal rate is lower at 10x; at the paper's budget it is equivalent within 5 points, undetermined, "
+                        "or at the floor.", checks.ppo_reaches_the_goal_more_often_at_10x),
     ("docs/verdict.md", "The returns are equivalent within 5 % of the cell's scale in every read but the obstacle scene "
                         "and the PyTorch-initialised reading, which are undetermined.",
      checks.htron_equivalent_to_reinforce_but_two_reads),
@@ -168,7 +171,8 @@ CLAIMS = [
                         "scene the Cauchy and Gaussian returns are equivalent.",
      checks.the_pairs_undetermined_for_intervals_wider_than_the_margin_and_equivalent_with_obstacles),
     ("docs/verdict.md", "TRPO (Cauchy)'s raw 95 % interval lies above TRPO's in Fig. 2's goal cell and in the "
-                        "PyTorch-initialised reading, and PPO (Cauchy) is ahead of PPO at 10x in the means.",
+                        "PyTorch-initialised reading, and PPO (Cauchy) is ahead of PPO at 10x in the means. None survives "
+                        "Holm's adjustment over the 74 read-outs.",
      checks.the_pairs_point_both_ways_before_holm),
     ("docs/verdict.md", "Choosing on seeds 0-19 instead picks PPO in every cell but the obstacle scene",
      checks.same_seed_choice_is_ppo_but_reinforce_with_obstacles),

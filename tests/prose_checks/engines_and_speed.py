@@ -127,7 +127,7 @@ def the_cheapest_method_changes_with_the_batch():
 def the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes():
     s = _bench("cluster")["summary"]
     return all(x["overhead_goal_met"] and abs(x["overhead_vs_in_process"]) < 0.05 and not x["speedup_goal_met"]
-               for x in (s, s["compile_bound"]))
+               and x["speedup_2_workers"] < 2 for x in (s, s["compile_bound"]))
 
 
 def every_cluster_run_wrote_the_in_process_bytes():

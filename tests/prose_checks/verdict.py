@@ -80,7 +80,8 @@ def the_pairs_point_both_ways_before_holm():
             if r["metric"] == "return"}
     trpo_above = {read for (c, read), r in rows.items() if c == "trpo_cauchy - trpo" and float(r["low"]) > 0}
     return trpo_above == {"fig2/goal 1x", INIT_READING} and float(rows[("ppo_cauchy - ppo", TEN_X)]["diff"]) > 0 and \
-        not any(r["words"].startswith("different") for (c, _), r in rows.items() if c in PAIRS)
+        not any(r["words"].startswith("different") for (c, _), r in rows.items() if c in PAIRS) and \
+        {int(r["family_size"]) for r in _rows(f"{VERDICT}/differences.csv")} == {74}
 
 
 def same_seed_choice_is_ppo_but_reinforce_with_obstacles():
