@@ -15,7 +15,7 @@ DIRTY_ARG = $(if $(ALLOW_DIRTY),--allow-dirty,)
 # reproduce-table1, beside the paper's six: results/<preset>/fig2_with_sac/ and table1_with_sac/.
 ADDED_ARG = $(if $(WITH_ADDED),--with-added,)
 
-.PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac bench-fig2-speed reproduce-fig1 \
+.PHONY: venv test test-all sweep study study-tune-added bench bench-env bench-train bench-reproduce bench-physics bench-engines bench-joint bench-lidar bench-cluster bench-gpu bench-compile bench-sac bench-fig2-speed bench-test reproduce-fig1 \
         reproduce-fig2 reproduce-fig3 reproduce-fig4 reproduce-table1 reproduce-budget reproduce-control reproduce-mechanism reproduce-ablation reproduce-mechanism-all reproduce-verdict reproduce-sigma \
         reproduce-all reproduce-status clean
 
@@ -120,6 +120,10 @@ bench-sac: $(STAMP)
 # in worker processes (the default) and in pinned worker processes (results/bench/fig2_speed.json).
 bench-fig2-speed: $(STAMP)
 	timeout 10800 $(VPY) -m experiments.bench.fig2_speed $(ARGS) $(DIRTY_ARG)
+
+# `make test` from fresh clones, today's and the baseline's side by side: results/bench/make_test.json
+bench-test: $(STAMP)
+	timeout 7200 $(VPY) -m experiments.bench.make_test $(ARGS) $(DIRTY_ARG)
 
 bench-reproduce: $(STAMP)
 	$(VPY) -m experiments.bench.reproduce $(DIRTY_ARG)

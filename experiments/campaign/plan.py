@@ -147,6 +147,7 @@ PIECES = (
                                           "--updates", "120", "--jobs", "1", "--env", "n_beams=360",
                                           "lidar_terrain_stride=8", "--out", f"{SCAN}/360_beams_terrain_stride_8"),
           (f"{SCAN}/360_beams_terrain_stride_8/manifest.json",), estimate_s=175),
+    _bench("experiments.bench.make_test", "results/bench/make_test.json", 1200),  # `make test`, baseline beside today
     _bench("experiments.bench.reproduce", "results/bench/reproduce.json", 5),  # the wall times of the re-made targets
     # 8. SAC beside the six in Fig. 2 and Table 1, both presets
     dataclasses.replace(_paper("fig2", "calibrated", ("results/calibrated/fig2_with_sac/manifest.json",), 8, 4000,
