@@ -75,6 +75,10 @@ CLAIMS = [
      checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
     ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
     ("docs/cluster.md", "On 2 cores threads are the fastest for Fig. 2", checks.worker_processes_are_slower_than_threads),
+    ("docs/tests.md", "Today's suite takes about as long as the baseline's, with a fifth more tests. Neither meets the "
+                      "5-minute goal on this machine today, though the baseline met it when it was made: the machine has "
+                      "slowed, not the suite.",
+     checks.the_suite_takes_the_baselines_time_with_a_fifth_more_tests_and_neither_meets_the_goal),
     ("docs/results.md", "SAC has the highest mean return of any learner in calibrated goal reaching and on the uneven terrain, "
                         "and takes 1.7x to 1.8x PPO's gradient steps. In the obstacle scene its return is below Reinforce's "
                         "and PPO's.", checks.sac_leads_goal_and_terrain_from_more_gradient_steps_and_trails_with_obstacles),

@@ -259,6 +259,14 @@ BLOCKS = {
              "CPU with nothing else running, from a checkpoint folder of its own: every run trained from scratch "
              "(the manifest's `resumed_updates` are 0), in an existing venv (add the set-up time above). Per scene: "
              "the training seconds of its programs, SAC's and the six's, compile included."),
+    # `make test` from fresh clones, today's beside the baseline's: `make bench-test`
+    "make-test-time": Table("results/bench/make_test.json", rows="arms", columns=(
+        ("arm", "{key}"), ("`make venv` s", "{make_venv_s:.0f}"),
+        ("`make test` s", "{make_test_s:.0f}"), ("from a fresh clone s", "{from_scratch_s:.0f}"), ("passed", "{passed}"),
+        ("load before → after", "{loadavg_before.0:.1f} → {loadavg_after.0:.1f}")),
+        note="One run each on the 2-core CPU, one after the other, each from a fresh clone (no venv): `head` is "
+             "today's code, `baseline` the last commit whose suite met the goal of 5 minutes from a clean clone "
+             "(`experiments/bench/make_test_baseline.json`)."),
     "fig2-speed": Table("results/bench/fig2_speed.json", rows="arms", columns=(
         ("arm", "{key}"), ("`make venv` s", "{make_venv_s:.0f}"),
         ("`make reproduce-fig2` s", "{make_reproduce_fig2_s:.0f}"), ("goal s", "{train_wall_time_s.goal:.0f}"),

@@ -145,3 +145,10 @@ def ours_and_braxs_sac_agree_but_at_one_point_where_ours_is_higher():
 def ours_steps_slower_than_braxs_sac():
     speed = _bench("sac")["speed"]
     return speed["ours"]["env_steps_per_s"] < speed["brax"]["env_steps_per_s"]
+
+
+def the_suite_takes_the_baselines_time_with_a_fifth_more_tests_and_neither_meets_the_goal():
+    b = _bench("make_test")
+    s, arms = b["summary"], b["arms"]
+    return 0.9 <= s["head_over_baseline"] <= 1.1 and 1.15 <= s["head_tests_over_baseline"] <= 1.25 and \
+        not s["baseline_meets_goal"] and not s["head_meets_goal"] and all(a["make_test_exit"] == 0 for a in arms.values())
