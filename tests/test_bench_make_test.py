@@ -38,7 +38,8 @@ def test_the_summary_reads_each_arm_against_the_goal_and_today_against_the_basel
 
 
 @pytest.mark.parametrize("argv, message", [(["--timeout", "0"], "--timeout must be >= 1, got 0"),
-                                           (["--arms", "head", "head"], "--arms names an arm twice")])
+                                           (["--arms", "head", "head"], "--arms names an arm twice"),
+                                           (["--baseline", "no-such-rev"], "--baseline must name a commit of this repository, got 'no-such-rev'")])
 def test_bad_arguments_are_refused_naming_them(capsys, argv, message):
     with pytest.raises(SystemExit):
         make_test.main(argv)

@@ -92,6 +92,9 @@ def main(argv=None):
         parser.error(f"--timeout must be >= 1, got {args.timeout}")
     if len(set(args.arms)) != len(args.arms):
         parser.error(f"--arms names an arm twice: {args.arms}")
+    if "baseline" in args.arms and subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{args.baseline}^{{commit}}"],
+                                                  cwd=revisions.ROOT, capture_output=True).returncode:
+        parser.error(f"--baseline must name a commit of this repository, got {args.baseline!r}")
     refuse_dirty_tree(args.allow_dirty, args.out)
     head, parent, arms, t0 = revisions.head(), tempfile.mkdtemp(prefix="make_test_"), {}, time.perf_counter()
     try:
