@@ -75,6 +75,21 @@ CLAIMS = [
      checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
     ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
     ("docs/cluster.md", "On 2 cores threads are the fastest for Fig. 2", checks.worker_processes_are_slower_than_threads),
+    ("README.md", "HTRON does not beat the Gaussian baselines in our envs.", checks.htron_is_never_higher_than_a_gaussian_baseline),
+    ("README.md", "SAC takes far more gradient steps for the same env steps.", checks.sac_takes_the_most_gradient_steps_and_at_most_9000),
+    ("docs/algorithms.md", "At the paper's budget SAC takes at most 120 x 75 = 9,000 gradient steps",
+     checks.sac_takes_the_most_gradient_steps_and_at_most_9000),
+    ("docs/study.md", "In the paper read literally no learned method reaches the goal, so its question cannot be asked there.",
+     checks.no_literal_learner_reaches_the_goal),
+    ("docs/speed.md", "A program alone already uses both cores in part (XLA's thread pool), so two at a time gain less than 2x.",
+     checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
+    ("docs/results.md", "In short: no learned method reaches the goal reliably at the paper's budget.",
+     checks.no_learner_reaches_the_goal_often_at_the_papers_budget),
+    ("docs/results.md", "HTRON's mean return is below the best Gaussian baseline's in every scene of both presets but the "
+                        "literal obstacle scene, where their 95 % intervals overlap.",
+     checks.htron_below_the_best_gaussian_but_in_the_literal_obstacle_scene_where_the_intervals_overlap),
+    ("docs/results.md", "In both presets almost no last-20 episode reaches the goal.",
+     checks.almost_no_last_20_episode_reaches_the_goal_in_either_preset),
     ("docs/tests.md", "Today's suite takes about as long as the baseline's, with a fifth more tests. Neither meets the "
                       "5-minute goal on this machine today, though the baseline met it when it was made: the machine has "
                       "slowed, not the suite.",

@@ -191,3 +191,38 @@ def literal_sac_ends_short_of_halfway_everywhere_and_the_ppos_reach_the_bump():
     scenes = ("goal", "obstacles", "terrain")
     return all(float(t[(sc, "sac")]["end_short_of_halfway_pct"]) == 100 for sc in scenes) and \
         all(float(t[(sc, m)]["end_near_halfway_pct"]) > 0 for sc in ("goal", "terrain") for m in ("ppo", "ppo_cauchy"))
+
+
+FIG2_SUMMARIES = ("results/calibrated/fig2/summary.csv", "results/fig2/summary.csv")
+GAUSSIAN = ("reinforce", "ppo", "trpo")
+
+
+def almost_no_last_20_episode_reaches_the_goal_in_either_preset():
+    rates = [float(r["final_success_rate"]) for p in FIG2_SUMMARIES for r in _rows(p)]
+    return max(rates) <= 0.05 and sum(rates) / len(rates) <= 0.01
+
+
+def htron_below_the_best_gaussian_but_in_the_literal_obstacle_scene_where_the_intervals_overlap():
+    below, overlap = set(), set()
+    for path in FIG2_SUMMARIES:
+        rows = {(r["scenario"], r["method"]): r for r in _rows(path)}
+        for scene in {s for s, _ in rows}:
+            htron = rows[(scene, "htron")]
+            best = max((rows[(scene, m)] for m in GAUSSIAN), key=lambda r: float(r["final_return_mean"]))
+            h, b = (float(r["final_return_mean"]) for r in (htron, best))
+            if h < b:
+                below.add((path, scene))
+            elif h - b < float(htron["final_return_ci95"]) + float(best["final_return_ci95"]):
+                overlap.add((path, scene))
+    return overlap == {("results/fig2/summary.csv", "obstacles")} and len(below) == 5
+
+
+def sac_takes_the_most_gradient_steps_and_at_most_9000():
+    ok = True
+    for path in ("results/calibrated/fig2_with_sac/summary.csv", "results/fig2_with_sac/summary.csv"):
+        rows = _rows(path)
+        for scene in {r["scenario"] for r in rows}:
+            steps = {r["method"]: float(r["gradient_steps_per_run"]) for r in rows if r["scenario"] == scene}
+            sac = steps.pop("sac")
+            ok &= 1.5 * max(steps.values()) <= sac <= 120 * 75
+    return ok

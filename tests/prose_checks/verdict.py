@@ -227,3 +227,9 @@ def sacs_twenty_seed_cells_are_not_made_yet():
         config = json.load(f)["config"]
     rows = {r["method"] for r in _rows(f"{VERDICT}/per_seed.csv")}
     return "added" in config.get("left_out", ()) and "sac" not in config["methods"] and "sac" not in rows
+
+
+def htron_is_never_higher_than_a_gaussian_baseline():
+    w = _words()
+    return all(int(w[(c, m)]["first_higher"]) == 0 for c in ("htron - best gaussian", "htron - reinforce")
+               for m in ("return", "goal rate"))
