@@ -75,6 +75,8 @@ CLAIMS = [
      checks.the_cluster_overhead_goal_is_met_and_the_speed_up_goal_missed_at_both_sizes),
     ("docs/cluster.md", "Every run wrote the same episodes.csv bytes.", checks.every_cluster_run_wrote_the_in_process_bytes),
     ("docs/cluster.md", "On 2 cores threads are the fastest for Fig. 2", checks.worker_processes_are_slower_than_threads),
+    ("docs/verdict.md", "So `reading/lr 1e-2`, whose reading changes only the learning rate, is the literal goal scene "
+                        "trained at the tuned rates, not at 1e-2.", checks.the_lr_reading_cell_is_the_literal_goal_scene_at_the_tuned_rates),
     ("README.md", "HTRON does not beat the Gaussian baselines in our envs.", checks.htron_is_never_higher_than_a_gaussian_baseline),
     ("README.md", "SAC takes far more gradient steps for the same env steps.", checks.sac_takes_the_most_gradient_steps_and_at_most_9000),
     ("docs/algorithms.md", "At the paper's budget SAC takes at most 120 x 75 = 9,000 gradient steps",

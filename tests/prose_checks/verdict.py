@@ -233,3 +233,12 @@ def htron_is_never_higher_than_a_gaussian_baseline():
     w = _words()
     return all(int(w[(c, m)]["first_higher"]) == 0 for c in ("htron - best gaussian", "htron - reinforce")
                for m in ("return", "goal rate"))
+
+
+def the_lr_reading_cell_is_the_literal_goal_scene_at_the_tuned_rates():
+    with open(os.path.join(ROOT, VERDICT, "manifest.json")) as f:
+        cell = json.load(f)["config"]["cells"]["reading/lr 1e-2"]
+    with open(os.path.join(ROOT, "htron_jax/tuned.json")) as f:
+        tuned = json.load(f)["calibrated"]  # the study's choices, every method's
+    return cell["env_overrides"] == {"backend": "c"} and \
+        all(a["learning_rate"] == tuned[m]["learning_rate"] != 1e-2 for m, a in cell["algo_overrides"].items())
