@@ -87,9 +87,9 @@ def estimates(root=ROOT, code=None) -> tuple:
     return [(i, p, done, took[i] if done else seconds(p)) for i, p, done in rows], scale, len(old)
 
 
-def pending_pieces(root=ROOT) -> list:
+def pending_pieces(root=ROOT, code=None) -> list:
     """The pieces not done yet, with their estimates: the results index's "Not made yet"."""
-    rows, _, _ = estimates(root)
+    rows, _, _ = estimates(root, code)
     return [dict(piece=p.name, command="python -m " + " ".join(p.argv), minutes=s / 60) for _, p, done, s in rows if not done]
 
 
@@ -234,7 +234,7 @@ def refresh_index():
     with open(path + ".tmp", "w") as f:
         f.writelines(kept)
     os.replace(path + ".tmp", path)
-    index.write(check=False, pending=pending_pieces())
+    index.write(check=False, pending=pending_pieces(code=code), code=code)
 
 
 def run(commit_to=None, source=None, only_step=None, allow_dirty=False):

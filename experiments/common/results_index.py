@@ -158,10 +158,11 @@ def render(all_rows: list, code_today: str, pending=()) -> str:
     return "\n".join(lines) + "\n\nWritten by `make docs` (experiments/common/results_index.py).\n"
 
 
-def write(check: bool, pending=()) -> list:
-    """Rewrite (or, with `check`, compare) docs/results-index.md; the names of what differs."""
+def write(check: bool, pending=(), code=None) -> list:
+    """Rewrite (or, with `check`, compare) docs/results-index.md; the names of what differs.
+    `code`: today's training-code digest, when the caller has it (a digest reads every file)."""
     path = os.path.join(ROOT, INDEX_DOC)
-    code = today()
+    code = today() if code is None else code
     text = render(rows(code), code, pending)
     old = open(path).read() if os.path.exists(path) else None
     if old == text:

@@ -18,7 +18,8 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true", help="compare only; exit 1 if a block is out of date")
     args = parser.parse_args(argv)
     status = run(BLOCKS, labels(), check=args.check)
-    for path in results_index.write(check=args.check, pending=pending_pieces()):
+    code = results_index.today()
+    for path in results_index.write(check=args.check, pending=pending_pieces(code=code), code=code):
         print(("out of date: " if args.check else "rewrote: ") + path)
         status = 1 if args.check else status
     return status
