@@ -56,12 +56,18 @@ def timed(argv, cwd, env, timeout_s, what):
     return round(time.perf_counter() - t0, 1)
 
 
+def newcomer_env(*also_drop) -> dict:
+    """This process's environment less what would steer a fresh clone's `make` away from what a
+    newcomer runs: our venv and paths, a parent make's flags, a scheduler or engine choice."""
+    drop = ("DASK_SCHEDULER_ADDRESS", "HTRON_ENGINE", "VIRTUAL_ENV", "PYTHONPATH", "MAKEFLAGS", "MAKELEVEL", *also_drop)
+    return {k: v for k, v in os.environ.items() if k not in drop}
+
+
 def run_arm(name: str, rev: str, engine, parent: str, timeout_s: int, quick: bool = False) -> dict:
     """One arm from a fresh clone: the walls of `make venv` and `make reproduce-fig2`, what the
     figure's manifest says of its programs, and (today's code) its reproduction of the committed files."""
     path = revisions.worktree(rev, os.path.join(parent, name, rev.replace("/", "_")))
-    env = {k: v for k, v in os.environ.items() if k not in ("DASK_SCHEDULER_ADDRESS", "HTRON_ENGINE", "VIRTUAL_ENV",
-                                                            "PYTHONPATH", "MAKEFLAGS", "MAKELEVEL")}
+    env = newcomer_env()
     if engine:
         env["HTRON_ENGINE"] = engine
     if quick:

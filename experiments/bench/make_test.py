@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 
-from experiments.bench.fig2_speed import timed
+from experiments.bench.fig2_speed import newcomer_env, timed
 from experiments.common import revisions
 from experiments.common.provenance import add_allow_dirty_argument, atomic_write_json, manifest, refuse_dirty_tree
 
@@ -53,8 +53,7 @@ def pytest_summary(output: str) -> dict:
 
 def run_arm(name: str, rev: str, parent: str, timeout_s: int) -> dict:
     path = revisions.worktree(rev, os.path.join(parent, name))
-    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH", "XLA_FLAGS", "MAKEFLAGS",
-                                                            "MAKELEVEL", "DASK_SCHEDULER_ADDRESS", "HTRON_ENGINE")}
+    env = newcomer_env("XLA_FLAGS")  # `make test` sets its own
     commit = revisions.head(path)
     print(f"{name}: {commit[:10]} ...", flush=True)
     venv_s = timed(["make", "venv"], path, env, timeout_s, f"arm {name}: make venv")
