@@ -193,36 +193,35 @@ def literal_sac_ends_short_of_halfway_everywhere_and_the_ppos_reach_the_bump():
         all(float(t[(sc, m)]["end_near_halfway_pct"]) > 0 for sc in ("goal", "terrain") for m in ("ppo", "ppo_cauchy"))
 
 
-FIG2_SUMMARIES = ("results/calibrated/fig2/summary.csv", "results/fig2/summary.csv")
 GAUSSIAN = ("reinforce", "ppo", "trpo")
 
 
 def almost_no_last_20_episode_reaches_the_goal_in_either_preset():
-    rates = [float(r["final_success_rate"]) for p in FIG2_SUMMARIES for r in _rows(p)]
+    rates = [float(r["final_success_rate"]) for folder in FIG2.values() for r in _summary(folder).values()]
     return max(rates) <= 0.05 and sum(rates) / len(rates) <= 0.01
 
 
 def htron_below_the_best_gaussian_but_in_the_literal_obstacle_scene_where_the_intervals_overlap():
     below, overlap = set(), set()
-    for path in FIG2_SUMMARIES:
-        rows = {(r["scenario"], r["method"]): r for r in _rows(path)}
-        for scene in {s for s, _ in rows}:
-            htron = rows[(scene, "htron")]
-            best = max((rows[(scene, m)] for m in GAUSSIAN), key=lambda r: float(r["final_return_mean"]))
+    for preset, folder in FIG2.items():
+        s = _summary(folder)
+        for scene in {sc for sc, _ in s}:
+            htron = s[(scene, "htron")]
+            best = max((s[(scene, m)] for m in GAUSSIAN), key=lambda r: float(r["final_return_mean"]))
             h, b = (float(r["final_return_mean"]) for r in (htron, best))
             if h < b:
-                below.add((path, scene))
+                below.add((preset, scene))
             elif h - b < float(htron["final_return_ci95"]) + float(best["final_return_ci95"]):
-                overlap.add((path, scene))
-    return overlap == {("results/fig2/summary.csv", "obstacles")} and len(below) == 5
+                overlap.add((preset, scene))
+    return overlap == {("literal", "obstacles")} and len(below) == 5
 
 
 def sac_takes_the_most_gradient_steps_and_at_most_9000():
     ok = True
-    for path in ("results/calibrated/fig2_with_sac/summary.csv", "results/fig2_with_sac/summary.csv"):
-        rows = _rows(path)
-        for scene in {r["scenario"] for r in rows}:
-            steps = {r["method"]: float(r["gradient_steps_per_run"]) for r in rows if r["scenario"] == scene}
+    for folder in (WITH_SAC, "results/fig2_with_sac"):
+        s = _summary(folder)
+        for scene in {sc for sc, _ in s}:
+            steps = {m: float(r["gradient_steps_per_run"]) for (sc, m), r in s.items() if sc == scene}
             sac = steps.pop("sac")
             ok &= 1.5 * max(steps.values()) <= sac <= 120 * 75
     return ok
